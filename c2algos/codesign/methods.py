@@ -1,0 +1,182 @@
+"""The registry of co-design methods: which learners train, how they start, how designs are chosen.
+
+A method is a :class:`MethodSpec`: an individual learner (online, on D_ind), a population
+learner (offline, on D_pop; ``None`` for a single network trained on D_pop), whether the
+individual starts each design from the population's weights, and a design search. Learners are
+named entries of :data:`LEARNERS` (a builder ``(env, config, device) -> SB3 model``) and searches
+named entries of :data:`SEARCHES`, so a new method is one :func:`register_method` call::
+
+    from c2algos.codesign import MethodSpec, register_method
+    register_method(MethodSpec("c2_tpe", "C2 with TPE", individual="adaptive_bc",
+                               population="td3bc", search="bo", sampler="tpe"))
+
+====================  ===============  ==========  ====  ================  =========
+name                  individual       population  copy  search            notes
+====================  ===============  ==========  ====  ================  =========
+c2                    adaptive_bc      td3bc       yes   bo (gp-ucb)       the paper
+coadapt_sp            sac              sac         yes   pso               Luck et al.
+coadapt_tp            td3              td3         yes   pso
+coadapt_tb            td3              td3         yes   bo (gp-ucb)
+random                adaptive_bc      td3bc       yes   random            same budget
+c2_pop_bcq            adaptive_bc      bcq         yes   bo                ablation
+c2_pop_td3            adaptive_bc      td3         yes   bo                ablation
+c2_no_copy            td3              td3bc       no    bo                ablation
+c2_direct_copy        td3              td3bc       yes   bo                ablation
+c2_fixed_bc           fixed_bc         td3bc       yes   bo                ablation
+c2_single             td3              (single)    no    bo                ablation
+====================  ===============  ==========  ====  ================  =========
+
+Coadapt methods follow Luck et al.: individual batches draw 10 % of their samples from D_pop
+and the first 3 episodes on each design are collected by the population policy.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import partial
+
+import gymnasium as gym
+from stable_baselines3 import SAC, TD3
+from stable_baselines3.common.base_class import BaseAlgorithm
+
+from c2algos.adaptive_bc import AdaptiveBCTD3
+from c2algos.bcq import BCQ
+from c2algos.beta import BetaController
+from c2algos.codesign.config import RunConfig
+from c2algos.td3bc import TD3BC
+
+LearnerBuilder = Callable[[gym.Env, RunConfig, str], BaseAlgorithm]
+
+
+def _td3_kwargs(config: RunConfig, device: str) -> dict:
+    return dict(
+        learning_rate=config.learning_rate,
+        buffer_size=1,  # the co-design trainer attaches its own growing buffers
+        learning_starts=0,
+        batch_size=config.batch_size,
+        tau=config.tau,
+        gamma=config.gamma,
+        policy_delay=config.policy_delay,
+        target_policy_noise=config.target_policy_noise,
+        target_noise_clip=config.target_noise_clip,
+        policy_kwargs=dict(net_arch=list(config.net_arch)),
+        seed=None,
+        device=device,
+        verbose=0,
+    )
+
+
+def _beta_controller(config: RunConfig, rule: str) -> BetaController:
+    return BetaController(
+        kp=config.beta_kp,
+        kd=config.beta_kd,
+        target_return=config.beta_target_return,
+        beta_init=config.beta_init,
+        beta_min=config.beta_min,
+        beta_max=config.beta_max,
+        rule=rule,
+    )
+
+
+def _bc_td3(env, config, device, rule):
+    controller = _beta_controller(config, rule)
+    return AdaptiveBCTD3("MlpPolicy", env, beta_controller=controller, **_td3_kwargs(config, device))
+
+
+def _td3bc(env, config, device):
+    return TD3BC("MlpPolicy", env, alpha=config.alpha, **_td3_kwargs(config, device))
+
+
+def _td3(env, config, device):
+    return TD3("MlpPolicy", env, **_td3_kwargs(config, device))
+
+
+def _off_policy_kwargs(config: RunConfig, device: str) -> dict:
+    """The TD3 arguments without TD3's own (target smoothing, policy delay)."""
+    kwargs = _td3_kwargs(config, device)
+    for key in ("policy_delay", "target_policy_noise", "target_noise_clip"):
+        kwargs.pop(key)
+    return kwargs
+
+
+def _sac(env, config, device):
+    # Luck et al.: fixed entropy coefficient 0.01.
+    return SAC("MlpPolicy", env, ent_coef=0.01, **_off_policy_kwargs(config, device))
+
+
+def _bcq(env, config, device):
+    return BCQ("MlpPolicy", env, **_off_policy_kwargs(config, device))
+
+
+LEARNERS: dict[str, LearnerBuilder] = {
+    "adaptive_bc": partial(_bc_td3, rule="paper"),
+    "fixed_bc": partial(_bc_td3, rule="fixed"),
+    "td3bc": _td3bc,
+    "td3": _td3,
+    "sac": _sac,
+    "bcq": _bcq,
+}
+
+SEARCHES = ("bo", "pso", "random")
+
+
+@dataclass(frozen=True)
+class MethodSpec:
+    """One co-design method. ``individual``/``population`` name :data:`LEARNERS` entries."""
+
+    name: str
+    description: str
+    individual: str
+    population: str | None
+    search: str
+    copy_population: bool = True
+    sampler: str | None = None  # None: the config's search_sampler
+    ind_pop_mix: float = 0.0  # share of each individual batch drawn from D_pop
+    pop_warmup_episodes: int = 0  # first episodes per design collected by the population
+
+    def __post_init__(self) -> None:
+        for role in ("individual", "population"):
+            key = getattr(self, role)
+            if key is not None and key not in LEARNERS:
+                raise ValueError(f"{role} = {key!r} is not a learner; known: {sorted(LEARNERS)}")
+        if self.population is None and self.copy_population:
+            raise ValueError("a single-network method (population=None) cannot copy the population")
+        if self.search not in SEARCHES:
+            raise ValueError(f"search = {self.search!r} must be one of {SEARCHES}")
+        if not 0.0 <= self.ind_pop_mix < 1.0:
+            raise ValueError(f"ind_pop_mix = {self.ind_pop_mix} must be in [0, 1)")
+
+
+METHODS: dict[str, MethodSpec] = {}
+
+
+def register_method(spec: MethodSpec, *, overwrite: bool = False) -> MethodSpec:
+    """Add ``spec`` to :data:`METHODS` (``c2 run --method NAME`` then finds it)."""
+    if spec.name in METHODS and not overwrite:
+        raise ValueError(f"method {spec.name!r} is already registered")
+    METHODS[spec.name] = spec
+    return spec
+
+
+def get_method(name: str) -> MethodSpec:
+    if name not in METHODS:
+        raise ValueError(f"unknown method {name!r}; choose one of {sorted(METHODS)}")
+    return METHODS[name]
+
+
+_COADAPT = dict(ind_pop_mix=0.1, pop_warmup_episodes=3)
+for _spec in (
+    MethodSpec("c2", "C2: adaptive-BC TD3 individual, TD3+BC population, GP-UCB", "adaptive_bc", "td3bc", "bo"),
+    MethodSpec("coadapt_sp", "Coadapt: SAC networks, PSO over the Q-surrogate", "sac", "sac", "pso", **_COADAPT),
+    MethodSpec("coadapt_tp", "Coadapt with TD3 networks and PSO", "td3", "td3", "pso", **_COADAPT),
+    MethodSpec("coadapt_tb", "Coadapt with TD3 networks and Bayesian optimisation", "td3", "td3", "bo", **_COADAPT),
+    MethodSpec("random", "C2 networks, uniformly random designs", "adaptive_bc", "td3bc", "random"),
+    MethodSpec("c2_pop_bcq", "ablation: population trained by BCQ", "adaptive_bc", "bcq", "bo"),
+    MethodSpec("c2_pop_td3", "ablation: population trained by offline TD3", "adaptive_bc", "td3", "bo"),
+    MethodSpec("c2_no_copy", "ablation: individual starts from random weights", "td3", "td3bc", "bo", copy_population=False),
+    MethodSpec("c2_direct_copy", "ablation: population copied, no BC term", "td3", "td3bc", "bo"),
+    MethodSpec("c2_fixed_bc", "ablation: population copied, fixed BC weight", "fixed_bc", "td3bc", "bo"),
+    MethodSpec("c2_single", "ablation: one TD3 network on D_pop for control and surrogate", "td3", None, "bo", copy_population=False),
+):
+    register_method(_spec)

@@ -1,0 +1,243 @@
+"""The concurrent-network trainer: the inner loop of Algorithm 1 for one design at a time.
+
+Per training episode: the individual policy (with exploration) collects one episode; its
+transitions go to D_ind and D_pop and its first state to D_init; beta is updated from the
+episode return (Eq. 13); then the population network takes ``pop_updates_per_episode``
+gradient steps on D_pop (Eq. 9) and the individual ``ind_updates_per_episode`` on D_ind
+(Eq. 12). Both networks see the design through the observation (its last entries).
+
+The trainer talks to the env only through Gymnasium and the design-space contract
+(``env.unwrapped.set_morph``, ``morph_names``): any env that follows it plugs in.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from stable_baselines3 import SAC
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.logger import Logger, configure
+
+from c2algos.codesign.buffers import GrowingReplayBuffer, MixedSampler, StateBuffer
+from c2algos.codesign.config import RunConfig
+from c2algos.codesign.methods import LEARNERS, MethodSpec
+from c2algos.codesign.surrogate import QSurrogate
+from c2algos.weights import copy_weights
+
+Chunk = dict[str, np.ndarray]
+TRANSITION_KEYS = ("observations", "next_observations", "actions", "rewards", "dones", "timeouts")
+
+
+def make_logger(folder: Path | None) -> Logger:
+    """SB3 logger writing CSV (and TensorBoard when installed) to ``folder``."""
+    if folder is None:
+        return configure(None, [])
+    formats = ["csv"]
+    try:
+        import tensorboard  # noqa: F401
+
+        formats.append("tensorboard")
+    except ImportError:
+        pass
+    return configure(str(folder), formats)
+
+
+class ConcurrentTrainer:
+    """Individual + population networks and the buffers D_ind, D_pop, D_init.
+
+    Args:
+        env: a c2envs-contract env (wrapped by ``gymnasium.make``; episodes end by TimeLimit).
+        method: which learners, initialisation and batch mixing to use.
+        config: the run's hyperparameters.
+        device: torch device for both networks.
+        log_dir: where the SB3 loggers write (``None``: no files).
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        method: MethodSpec,
+        config: RunConfig,
+        device: str = "cpu",
+        log_dir: Path | None = None,
+    ) -> None:
+        self.env, self.method, self.config, self.device = env, method, config, device
+        self.log_dir = log_dir
+        obs_dim = env.observation_space.shape[0]
+        self.morph_slice = slice(obs_dim - len(env.unwrapped.morph_names), obs_dim)
+        self.d_pop = GrowingReplayBuffer(
+            config.pop_buffer_size, env.observation_space, env.action_space, device
+        )
+        self.d_init = StateBuffer(config.init_buffer_size, obs_dim)
+        if method.population is None:  # single network: it trains on D_pop
+            self.population = None
+            self.d_ind = self.d_pop
+        else:
+            self.population = LEARNERS[method.population](env, config, device)
+            self.population.replay_buffer = self.d_pop
+            self.population.set_logger(make_logger(log_dir and log_dir / "population"))
+            self.d_ind = GrowingReplayBuffer(
+                config.ind_buffer_size, env.observation_space, env.action_space, device
+            )
+        self.individual = self._new_individual()
+        self._beta_initial = self._beta_state()
+        self.rng = np.random.default_rng(config.seed)  # exploration noise
+        self.timing: dict[str, float] = defaultdict(float)
+
+    # ------------------------------------------------------------------ setup
+    def _new_individual(self) -> BaseAlgorithm:
+        model = LEARNERS[self.method.individual](self.env, self.config, self.device)
+        model.replay_buffer = (
+            MixedSampler(self.d_ind, self.d_pop, self.method.ind_pop_mix)
+            if self.method.ind_pop_mix > 0
+            else self.d_ind
+        )
+        model.set_logger(make_logger(self.log_dir and self.log_dir / "individual"))
+        return model
+
+    def _beta_state(self) -> dict[str, Any] | None:
+        controller = getattr(self.individual, "beta_controller", None)
+        return None if controller is None else copy.deepcopy(controller.state_dict())
+
+    @property
+    def surrogate_model(self) -> BaseAlgorithm:
+        """The network whose Q-function scores designs (the individual for a single network)."""
+        return self.population if self.population is not None else self.individual
+
+    @property
+    def beta(self) -> float | None:
+        controller = getattr(self.individual, "beta_controller", None)
+        return None if controller is None else float(controller.beta)
+
+    def start_design(self, morph: np.ndarray) -> None:
+        """Switch to a new design: empty D_ind, initialise the individual, reset beta."""
+        self.env.unwrapped.set_morph(morph)
+        if self.population is None:
+            return
+        self.d_ind.reset()
+        if self.method.copy_population:
+            copy_weights(self.population, self.individual)
+        else:
+            self.individual = self._new_individual()
+        if self._beta_initial is not None:
+            self.individual.beta_controller.load_state_dict(copy.deepcopy(self._beta_initial))
+
+    # ------------------------------------------------------------------ acting
+    def _action(self, model: BaseAlgorithm, obs: np.ndarray, explore: bool) -> np.ndarray:
+        """An action in [-1, 1] (SB3's scaled units): TD3 family + Gaussian noise, SAC sampled."""
+        stochastic = explore and isinstance(model, SAC)
+        action, _ = model.predict(obs, deterministic=not stochastic)
+        scaled = model.policy.scale_action(action)
+        if explore and not stochastic:
+            scaled = scaled + self.rng.normal(0.0, self.config.exploration_noise, scaled.shape)
+        return np.clip(scaled, -1.0, 1.0)
+
+    def rollout(self, seed: int, model: BaseAlgorithm | None = None, explore: bool = True) -> Chunk:
+        """One episode with ``model`` (default: the individual); returns its transitions.
+
+        A transition whose step reported ``info["physics_error"]`` is dropped: its next
+        state is not a real state of the robot.
+        """
+        model = model or self.individual
+        policy = model.policy
+        obs, _ = self.env.reset(seed=seed)
+        rows: dict[str, list] = defaultdict(list)
+        start = time.perf_counter()
+        ret, length = 0.0, 0
+        while True:
+            scaled = self._action(model, obs, explore)
+            next_obs, reward, terminated, truncated, info = self.env.step(policy.unscale_action(scaled))
+            ret += float(reward)
+            length += 1
+            if "physics_error" not in info:
+                rows["observations"].append(obs)
+                rows["next_observations"].append(next_obs)
+                rows["actions"].append(scaled)
+                rows["rewards"].append(reward)
+                rows["dones"].append(terminated or truncated)
+                rows["timeouts"].append(truncated and not terminated)
+            if terminated or truncated:
+                break
+            obs = next_obs
+        self.timing["env_s"] += time.perf_counter() - start
+        chunk = {k: np.asarray(v, dtype=np.float32) for k, v in rows.items()}
+        chunk["episode_return"] = np.float64(ret)
+        chunk["episode_length"] = np.int64(length)
+        return chunk
+
+    def add_chunk(self, chunk: Chunk, current_design: bool = True) -> None:
+        """Store an episode in D_pop, in D_ind if it is the current design's, and its s0 in D_init.
+
+        Resuming replays every saved chunk through here, which rebuilds the three buffers.
+        """
+        if len(chunk.get("observations", ())) == 0:
+            return
+        columns = [chunk[k] for k in TRANSITION_KEYS]
+        self.d_pop.extend(*columns)
+        if current_design and self.d_ind is not self.d_pop:
+            self.d_ind.extend(*columns)
+        self.d_init.add(chunk["observations"][0])
+
+    # ------------------------------------------------------------------ learning
+    def end_episode(self, episode_return: float) -> None:
+        """Eq. 13 once per episode, then the population and individual updates."""
+        if hasattr(self.individual, "on_episode_end"):
+            self.individual.on_episode_end(episode_return)
+        batch = self.config.batch_size
+        if self.population is not None and self.d_pop.size() >= batch and self.config.pop_updates_per_episode:
+            start = time.perf_counter()
+            self.population.train(gradient_steps=self.config.pop_updates_per_episode, batch_size=batch)
+            self.timing["pop_update_s"] += time.perf_counter() - start
+        if self.d_ind.size() >= batch and self.config.ind_updates_per_episode:
+            start = time.perf_counter()
+            self.individual.train(gradient_steps=self.config.ind_updates_per_episode, batch_size=batch)
+            self.timing["ind_update_s"] += time.perf_counter() - start
+
+    def train_episode(self, seed: int, collector: str = "individual", update: bool = True) -> Chunk:
+        """Collect one episode with ``collector``'s policy, store it, and (``update``) learn."""
+        model = self.population if collector == "population" else self.individual
+        chunk = self.rollout(seed, model=model, explore=True)
+        self.add_chunk(chunk)
+        if update:
+            self.end_episode(float(chunk["episode_return"]))
+        return chunk
+
+    def evaluate(self, seeds: list[int]) -> list[float]:
+        """Deterministic returns of the individual policy on the current design."""
+        return [float(self.rollout(s, explore=False)["episode_return"]) for s in seeds]
+
+    def surrogate(self, n_states: int, rng: np.random.Generator) -> QSurrogate:
+        """The Q-surrogate on ``n_states`` initial states drawn from D_init."""
+        return QSurrogate(self.surrogate_model, self.d_init.sample(n_states, rng), self.morph_slice)
+
+    # ------------------------------------------------------------------ checkpointing
+    def state_dict(self) -> dict[str, Any]:
+        """Networks, optimisers, update counters, beta controller and exploration RNG."""
+        state: dict[str, Any] = {"rng": self.rng.bit_generator.state, "timing": dict(self.timing)}
+        for role in ("individual", "population"):
+            model = getattr(self, role)
+            if model is None:
+                continue
+            state[role] = {"params": model.get_parameters(), "n_updates": model._n_updates}
+            if hasattr(model, "beta_controller"):
+                state[role]["beta"] = model.beta_controller.state_dict()
+        return state
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.rng.bit_generator.state = state["rng"]
+        self.timing = defaultdict(float, state["timing"])
+        for role in ("individual", "population"):
+            model = getattr(self, role)
+            if model is None:
+                continue
+            model.set_parameters(state[role]["params"], exact_match=True, device=self.device)
+            model._n_updates = state[role]["n_updates"]
+            if "beta" in state[role]:
+                model.beta_controller.load_state_dict(state[role]["beta"])
