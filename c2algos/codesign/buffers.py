@@ -141,4 +141,7 @@ class MixedSampler:
         if k == 0:
             return a
         b = self.secondary.sample(k, env)
-        return ReplayBufferSamples(*(th.cat([x, y]) for x, y in zip(a, b, strict=True)))
+        # Optional fields (e.g. SB3's n-step discounts) are None in both.
+        return ReplayBufferSamples(
+            *(None if x is None else th.cat([x, y]) for x, y in zip(a, b, strict=True))
+        )

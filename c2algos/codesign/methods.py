@@ -18,13 +18,18 @@ coadapt_sp            sac              sac         yes   pso               Luck 
 coadapt_tp            td3              td3         yes   pso
 coadapt_tb            td3              td3         yes   bo (gp-ucb)
 random                adaptive_bc      td3bc       yes   random            same budget
-c2_pop_bcq            adaptive_bc      bcq         yes   bo                ablation
-c2_pop_td3            adaptive_bc      td3         yes   bo                ablation
+c2_pop_bcq            td3              bcq         no    bo                ablation
+c2_pop_td3            td3              td3         no    bo                ablation
 c2_no_copy            td3              td3bc       no    bo                ablation
 c2_direct_copy        td3              td3bc       yes   bo                ablation
 c2_fixed_bc           fixed_bc         td3bc       yes   bo                ablation
 c2_single             td3              (single)    no    bo                ablation
 ====================  ===============  ==========  ====  ================  =========
+
+The population ablations follow the paper ("to ensure fairness, the individual network is
+trained using TD3 and its parameters are not initialized by the population network"): compare
+``c2_no_copy`` (population TD3+BC) with ``c2_pop_bcq`` and ``c2_pop_td3``. The initialisation
+ablations compare ``c2_no_copy``, ``c2_direct_copy``, ``c2_fixed_bc`` and ``c2`` (adaptive).
 
 Coadapt methods follow Luck et al.: individual batches draw 10 % of their samples from D_pop
 and the first 3 episodes on each design are collected by the population policy.
@@ -172,8 +177,8 @@ for _spec in (
     MethodSpec("coadapt_tp", "Coadapt with TD3 networks and PSO", "td3", "td3", "pso", **_COADAPT),
     MethodSpec("coadapt_tb", "Coadapt with TD3 networks and Bayesian optimisation", "td3", "td3", "bo", **_COADAPT),
     MethodSpec("random", "C2 networks, uniformly random designs", "adaptive_bc", "td3bc", "random"),
-    MethodSpec("c2_pop_bcq", "ablation: population trained by BCQ", "adaptive_bc", "bcq", "bo"),
-    MethodSpec("c2_pop_td3", "ablation: population trained by offline TD3", "adaptive_bc", "td3", "bo"),
+    MethodSpec("c2_pop_bcq", "ablation: population trained by BCQ", "td3", "bcq", "bo", copy_population=False),
+    MethodSpec("c2_pop_td3", "ablation: population trained by offline TD3", "td3", "td3", "bo", copy_population=False),
     MethodSpec("c2_no_copy", "ablation: individual starts from random weights", "td3", "td3bc", "bo", copy_population=False),
     MethodSpec("c2_direct_copy", "ablation: population copied, no BC term", "td3", "td3bc", "bo"),
     MethodSpec("c2_fixed_bc", "ablation: population copied, fixed BC weight", "fixed_bc", "td3bc", "bo"),

@@ -1,0 +1,195 @@
+"""The co-design loop end to end: runs, resume after kill -9, surrogate ranking, errors."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium import spaces
+
+import c2envs  # noqa: F401
+from c2algos import TD3BC
+from c2algos.codesign import CoDesignRun, QSurrogate, get_method, resolve_config, run_codesign
+from c2algos.cli import main as c2_main
+
+# A few hundred env steps and gradient steps per run: checks the pipeline, not learning.
+TINY = {
+    "episode_length": 40,
+    "design_iterations": 3,
+    "n_initial_designs": 1,
+    "initial_episodes": 2,
+    "episodes_per_design": 2,
+    "ind_updates_per_episode": 20,
+    "pop_updates_per_episode": 20,
+    "batch_size": 32,
+    "net_arch": [32, 32],
+    "search_random_steps": 4,
+    "search_bo_steps": 2,
+    "surrogate_states": 8,
+    "pso_particles": 10,
+    "pso_iterations": 5,
+    "eval_episodes": 1,
+}
+
+
+def tiny_config(env_id="C2HalfCheetah-v0", method="c2", seed=0, **extra):
+    return resolve_config(env_id, method, "smoke", seed, "cpu", {**TINY, **extra})
+
+
+def read_designs(run_dir):
+    return [json.loads(line) for line in (run_dir / "designs.jsonl").read_text().splitlines()]
+
+
+def check_run_directory(run_dir, config):
+    designs = read_designs(run_dir)
+    assert [d["iteration"] for d in designs] == list(range(config.design_iterations))
+    assert designs[0]["source"] == "initial" and designs[0]["surrogate"] is None
+    env = gym.make(config.env_id)
+    space, names = env.unwrapped.morph_space, env.unwrapped.morph_names
+    for d in designs:
+        assert set(d) >= {"iteration", "morph", "source", "surrogate", "eval_return", "wall_time_s"}
+        vec = np.array([d["morph"][n] for n in names])
+        assert np.all(vec >= space.low) and np.all(vec <= space.high)
+        assert np.isfinite(d["eval_return"]) and d["wall_time_s"] > 0
+        assert set(d["timing_s"]) >= {"env_steps", "individual_updates", "population_updates",
+                                      "surrogate_and_search", "checkpointing"}
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["status"] == "complete"
+    assert summary["best"]["eval_return"] == max(d["eval_return"] for d in designs)
+    saved = json.loads((run_dir / "config.json").read_text())
+    assert saved == config.to_dict()
+    for name in ("eval_return.png", "best_individual.zip", "episodes.csv",
+                 summary["best_design_file"], "checkpoints/state.pt"):
+        assert (run_dir / name).stat().st_size > 0, name
+    # Optuna-driven methods keep their studies in the run's sqlite storage.
+    assert (run_dir / "study.db").exists() == (get_method(config.method).search == "bo")
+    assert (run_dir / "eval_return.png").read_bytes()[:4] == b"\x89PNG"
+    rows = (run_dir / "episodes.csv").read_text().splitlines()
+    expected = config.initial_episodes + (config.design_iterations - 1) * config.episodes_per_design
+    assert rows[0] == "iteration,episode,return,length,beta" and len(rows) == 1 + expected
+    return designs, summary
+
+
+def check_run_directory_after(tmp_path, config):
+    run_codesign(config, tmp_path / "run", progress=False)
+    return check_run_directory(tmp_path / "run", config)
+
+
+@pytest.mark.parametrize("env_id", ["C2HalfCheetah-v0", "C2Ant-v0", "C2Quadruped-v0"])
+def test_c2_runs_end_to_end_on_each_env(tmp_path, env_id):
+    config = tiny_config(env_id)
+    designs, summary = check_run_directory_after(tmp_path, config)
+    assert designs[-1]["source"] == "optimized"
+    assert designs[-1]["surrogate"] is not None
+    assert summary["individual_class"] == "AdaptiveBCTD3"
+
+
+@pytest.mark.parametrize(
+    ("method", "source", "individual"),
+    [("coadapt_tb", "optimized", "TD3"), ("coadapt_sp", "optimized", "SAC"), ("random", "random", "AdaptiveBCTD3")],
+)
+def test_baselines_run_end_to_end(tmp_path, method, source, individual):
+    # Coadapt collects 3 warm-up episodes per design without training: give it more.
+    config = tiny_config(method=method, initial_episodes=4, episodes_per_design=4)
+    designs, summary = check_run_directory_after(tmp_path, config)
+    assert [d["source"] for d in designs[1:]] == [source, source]
+    assert summary["individual_class"] == individual
+
+
+@pytest.mark.parametrize(
+    "method", ["c2_pop_bcq", "c2_pop_td3", "c2_no_copy", "c2_direct_copy", "c2_fixed_bc", "c2_single"]
+)
+def test_ablations_run_end_to_end(tmp_path, method):
+    config = tiny_config(method=method, design_iterations=2)
+    designs, _ = check_run_directory_after(tmp_path, config)
+    assert designs[1]["source"] == "optimized"
+    betas = {row.split(",")[-1] for row in (tmp_path / "run" / "episodes.csv").read_text().splitlines()[1:]}
+    if method == "c2_fixed_bc":
+        assert betas == {"0.4"}  # the "Fixed Term" ablation never moves beta
+
+
+def test_same_seed_same_designs_and_resume_after_kill(tmp_path):
+    config = tiny_config(design_iterations=4, seed=3)
+    run_codesign(config, tmp_path / "a", progress=False)
+    reference = read_designs(tmp_path / "a")
+
+    overrides = [f"--override={k}={json.dumps(v)}" for k, v in TINY.items() if k != "design_iterations"]
+    args = ["run", "--env", config.env_id, "--method", "c2", "--profile", "smoke", "--seed", "3",
+            "--device", "cpu", "--out", str(tmp_path / "b"), "--no-progress",
+            "--override=design_iterations=4", *overrides]
+    proc = subprocess.Popen([sys.executable, "-m", "c2algos.cli", *args],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    episodes = tmp_path / "b" / "episodes.csv"
+    deadline = time.time() + 240
+    # Kill in the middle of the second design's training (episode rows 1..2 are design 0).
+    while time.time() < deadline and proc.poll() is None:
+        if episodes.exists() and len(episodes.read_text().splitlines()) >= 4:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run ended before it could be killed"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (tmp_path / "b" / "summary.json").exists()
+
+    # Without --resume the directory is refused, with it the run completes.
+    assert c2_main(args) == 2
+    assert c2_main([*args, "--resume"]) == 0
+    resumed = read_designs(tmp_path / "b")
+    assert [d["morph"] for d in resumed] == [d["morph"] for d in reference]
+    assert [d["eval_return"] for d in resumed] == [d["eval_return"] for d in reference]
+    rows = (tmp_path / "b" / "episodes.csv").read_text().splitlines()
+    assert rows == (tmp_path / "a" / "episodes.csv").read_text().splitlines()
+
+
+def test_run_directory_of_another_run_is_not_overwritten(tmp_path):
+    run_codesign(tiny_config(design_iterations=1, n_initial_designs=1), tmp_path, progress=False)
+    before = (tmp_path / "config.json").read_text()
+    with pytest.raises(FileExistsError, match="--resume"):
+        CoDesignRun(tiny_config(design_iterations=1), tmp_path, progress=False)
+    with pytest.raises(ValueError, match=r"another run's config \(differs in \['seed'\]\)"):
+        CoDesignRun(tiny_config(design_iterations=1, seed=1), tmp_path, resume=True, progress=False)
+    assert (tmp_path / "config.json").read_text() == before
+
+
+def test_bad_input_fails_before_training(tmp_path, capsys):
+    base = ["run", "--env", "C2HalfCheetah-v0", "--profile", "smoke", "--out", str(tmp_path / "x")]
+    assert c2_main([*base, "--method", "nope"]) == 2
+    assert "unknown method 'nope'" in capsys.readouterr().err
+    assert c2_main(["run", "--env", "Nope-v0", "--out", str(tmp_path / "y")]) == 2
+    assert "unknown env 'Nope-v0'" in capsys.readouterr().err
+    assert c2_main([*base, "--profile", "huge"]) == 2
+    assert c2_main([*base, "--override", "batch_size=-1"]) == 2
+    assert "batch_size = -1" in capsys.readouterr().err
+    bad = {"C2HalfCheetah-v0": [[1.0, 1.0, 1.0, 1.0, 1.0, 3.0]]}
+    with pytest.raises(ValueError, match=r"initial design #0 .*'front_foot' = 3.0 is outside"):
+        CoDesignRun(tiny_config(initial_designs=bad), tmp_path / "z", progress=False)
+    assert not (tmp_path / "x").exists() and not (tmp_path / "z").exists()
+
+
+def test_surrogate_ranks_the_better_design_first():
+    """A population critic trained on data where design 1.4 earns reward 1 and 0.6 earns 0."""
+    rng = np.random.default_rng(0)
+    n = 4000
+    morph = rng.choice([0.6, 1.4], size=(n, 1))
+    states = rng.uniform(-1, 1, size=(n, 2))
+    actions = rng.uniform(-1, 1, size=(n, 1))
+    data = {
+        "observations": np.hstack([states, morph]),
+        "next_observations": np.hstack([rng.uniform(-1, 1, size=(n, 2)), morph]),
+        "actions": actions,
+        "rewards": (morph[:, 0] > 1.0).astype(np.float32),
+        "dones": np.zeros(n),
+    }
+    obs_space = spaces.Box(np.array([-1, -1, 0.5]), np.array([1, 1, 1.5]), dtype=np.float64)
+    model = TD3BC.from_spaces(obs_space, spaces.Box(-1, 1, (1,)), gamma=0.9, seed=0,
+                              policy_kwargs={"net_arch": [64, 64]}, device="cpu")
+    model.learn_offline(data, gradient_steps=1500, batch_size=128)
+    surrogate = QSurrogate(model, data["observations"][:64], slice(2, 3))
+    scores = surrogate(np.array([[0.6], [1.4]]))
+    assert scores[1] > scores[0] + 3.0  # true values 0 and 1 / (1 - 0.9) = 10
+    assert surrogate.n_evaluations == 2 * 64
