@@ -1,0 +1,231 @@
+"""Policy of BCQ (Fujimoto, Meger & Precup, 2019, continuous actions): VAE, perturbation actor, twin critics."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import BasePolicy, ContinuousCritic
+from stable_baselines3.common.preprocessing import get_action_dim
+from stable_baselines3.common.torch_layers import create_mlp, get_actor_critic_arch
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from torch import nn
+
+__all__ = ["BCQPolicy", "MlpPolicy", "PerturbationActor", "VAE"]
+
+
+class VAE(nn.Module):
+    """Conditional VAE ``G(a | s)``: a generative model of the dataset's actions given the state.
+
+    :param features_dim: size of the state features.
+    :param action_dim: size of the action.
+    :param latent_dim: size of the latent code.
+    :param net_arch: hidden layers of the encoder and of the decoder.
+    :param activation_fn: activation function.
+    """
+
+    def __init__(
+        self,
+        features_dim: int,
+        action_dim: int,
+        latent_dim: int,
+        net_arch: list[int],
+        activation_fn: type[nn.Module],
+    ):
+        super().__init__()
+        self.latent_dim = latent_dim
+        self.encoder = nn.Sequential(
+            *create_mlp(features_dim + action_dim, -1, net_arch, activation_fn)
+        )
+        hidden_dim = net_arch[-1] if net_arch else features_dim + action_dim
+        self.mean = nn.Linear(hidden_dim, latent_dim)
+        self.log_std = nn.Linear(hidden_dim, latent_dim)
+        self.decoder = nn.Sequential(
+            *create_mlp(
+                features_dim + latent_dim, action_dim, net_arch, activation_fn, squash_output=True
+            )
+        )
+
+    def forward(
+        self, features: th.Tensor, actions: th.Tensor
+    ) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        """Reconstruct ``actions``; returns the reconstruction and the latent mean and std."""
+        hidden = self.encoder(th.cat([features, actions], dim=1))
+        mean = self.mean(hidden)
+        # Fujimoto's bounds keep exp() finite and the KL term well-conditioned.
+        std = self.log_std(hidden).clamp(-4, 15).exp()
+        latent = mean + std * th.randn_like(std)
+        return self.decode(features, latent), mean, std
+
+    def decode(self, features: th.Tensor, latent: th.Tensor | None = None) -> th.Tensor:
+        """Actions in ``[-1, 1]``; without ``latent``, sampled from the clipped prior."""
+        if latent is None:
+            # Clipping the prior to [-0.5, 0.5] keeps samples near the data's modes (BCQ's choice).
+            latent = th.randn(features.shape[0], self.latent_dim, device=features.device).clamp(
+                -0.5, 0.5
+            )
+        return self.decoder(th.cat([features, latent], dim=1))
+
+
+class PerturbationActor(nn.Module):
+    """``xi_phi(s, a)``: moves a generated action by at most ``max_perturbation`` per dimension.
+
+    :param features_dim: size of the state features.
+    :param action_dim: size of the action.
+    :param net_arch: hidden layers.
+    :param activation_fn: activation function.
+    :param max_perturbation: ``Phi``, in units of the scaled ``[-1, 1]`` action.
+    """
+
+    def __init__(
+        self,
+        features_dim: int,
+        action_dim: int,
+        net_arch: list[int],
+        activation_fn: type[nn.Module],
+        max_perturbation: float,
+    ):
+        super().__init__()
+        self.max_perturbation = max_perturbation
+        self.mu = nn.Sequential(
+            *create_mlp(
+                features_dim + action_dim, action_dim, net_arch, activation_fn, squash_output=True
+            )
+        )
+
+    def forward(self, features: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        perturbation = self.max_perturbation * self.mu(th.cat([features, actions], dim=1))
+        return (actions + perturbation).clamp(-1, 1)
+
+
+class BCQPolicy(BasePolicy):
+    """BCQ's networks: VAE, perturbation actor and twin critics, each actor/critic with a target.
+
+    The action at a state is the best, by ``Q1``, of ``n_action_samples`` VAE samples each moved by
+    the perturbation actor. Flat ``Box`` observations only (``MlpPolicy``).
+
+    :param observation_space: observation space.
+    :param action_space: action space.
+    :param lr_schedule: learning-rate schedule (its value at 1 initialises the optimisers).
+    :param net_arch: hidden layers of actor and critics: a list, or a dict with ``pi`` and ``qf``
+        (default ``[400, 300]``, Fujimoto's).
+    :param vae_arch: hidden layers of the VAE encoder and decoder (default ``[750, 750]``).
+    :param latent_dim: VAE latent size (default twice the action size).
+    :param activation_fn: activation function.
+    :param max_perturbation: ``Phi``, the largest change of a VAE action per dimension (0.05).
+    :param n_action_samples: VAE samples per state for action selection.
+    :param n_critics: number of critics.
+    :param optimizer_class: optimiser of each of actor, critic and VAE.
+    :param optimizer_kwargs: its arguments other than the learning rate.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        vae_arch: list[int] | None = None,
+        latent_dim: int | None = None,
+        activation_fn: type[nn.Module] = nn.ReLU,
+        max_perturbation: float = 0.05,
+        n_action_samples: int = 10,
+        n_critics: int = 2,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+    ):
+        super().__init__(
+            observation_space,
+            action_space,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+            squash_output=True,
+        )
+        action_dim = get_action_dim(action_space)
+        self.net_arch = [400, 300] if net_arch is None else net_arch
+        self.vae_arch = [750, 750] if vae_arch is None else vae_arch
+        self.latent_dim = 2 * action_dim if latent_dim is None else latent_dim
+        self.activation_fn = activation_fn
+        self.max_perturbation = max_perturbation
+        self.n_action_samples = n_action_samples
+        self.n_critics = n_critics
+        self._build(lr_schedule)
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        actor_arch, critic_arch = get_actor_critic_arch(self.net_arch)
+        action_dim = get_action_dim(self.action_space)
+        # The flatten extractor has no parameters, so actor and VAE can share it.
+        self.features_extractor = self.make_features_extractor()
+        features_dim = self.features_extractor.features_dim
+
+        def make_actor() -> PerturbationActor:
+            return PerturbationActor(
+                features_dim, action_dim, actor_arch, self.activation_fn, self.max_perturbation
+            )
+
+        def make_critic() -> ContinuousCritic:
+            return ContinuousCritic(
+                self.observation_space,
+                self.action_space,
+                critic_arch,
+                self.make_features_extractor(),
+                features_dim,
+                self.activation_fn,
+                n_critics=self.n_critics,
+                share_features_extractor=False,
+            )
+
+        self.actor, self.actor_target = make_actor(), make_actor()
+        self.actor_target.load_state_dict(self.actor.state_dict())
+        self.critic, self.critic_target = make_critic(), make_critic()
+        self.critic_target.load_state_dict(self.critic.state_dict())
+        self.vae = VAE(features_dim, action_dim, self.latent_dim, self.vae_arch, self.activation_fn)
+        for net in (self.actor, self.critic, self.vae):
+            net.optimizer = self.optimizer_class(
+                net.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs
+            )
+        # Target networks are only ever evaluated.
+        self.actor_target.train(False)
+        self.critic_target.train(False)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(
+            net_arch=self.net_arch,
+            vae_arch=self.vae_arch,
+            latent_dim=self.latent_dim,
+            activation_fn=self.activation_fn,
+            max_perturbation=self.max_perturbation,
+            n_action_samples=self.n_action_samples,
+            n_critics=self.n_critics,
+            lr_schedule=self._dummy_schedule,
+            optimizer_class=self.optimizer_class,
+            optimizer_kwargs=self.optimizer_kwargs,
+        )
+        return data
+
+    def features(self, obs: PyTorchObs) -> th.Tensor:
+        """Preprocessed, flattened observations: the input of actor and VAE."""
+        return self.extract_features(obs, self.features_extractor)
+
+    def forward(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        return self._predict(observation, deterministic=deterministic)
+
+    def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        # BCQ's action is stochastic through the VAE samples; ``deterministic`` cannot change that.
+        n = self.n_action_samples
+        obs = observation.repeat_interleave(n, dim=0)
+        features = self.features(obs)
+        actions = self.actor(features, self.vae.decode(features))
+        best = self.critic.q1_forward(obs, actions).view(-1, n).argmax(dim=1)
+        return actions.view(-1, n, actions.shape[-1])[th.arange(best.shape[0]), best]
+
+    def set_training_mode(self, mode: bool) -> None:
+        self.actor.train(mode)
+        self.critic.train(mode)
+        self.vae.train(mode)
+        self.training = mode
+
+
+MlpPolicy = BCQPolicy

@@ -1,0 +1,239 @@
+"""Offline training for SB3 off-policy algorithms: the machinery TD3BC, AdaptiveBCTD3 and BCQ share.
+
+:class:`OfflineMixin` goes *before* the SB3 algorithm in the bases (``class TD3BC(OfflineMixin,
+TD3)``) and adds:
+
+* building without an env from the spaces (``env=None, observation_space=..., action_space=...``
+  or :meth:`OfflineMixin.from_spaces`). SB3's ``BaseAlgorithm`` accepts ``env=None`` only to load
+  a saved model (it then takes the spaces from the file); the mixin sets the spaces and
+  ``n_envs = 1`` itself. Such a model predicts, trains offline, saves and loads; for ``learn()``
+  give it an env with ``set_env`` (one sub-env, SB3 requires ``n_envs`` to match).
+* :meth:`OfflineMixin.learn_offline`: gradient steps on a fixed dataset, no env interaction.
+* a logger configured on first use, so ``train()`` may be called directly outside ``learn()``
+  (the co-design loop fills ``replay_buffer`` itself and calls ``train``).
+* :meth:`OfflineMixin.policy_value`: ``Q1(s, pi(s))``, the surrogate fitness of Eq. 10.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+from typing import Any, TypeVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.preprocessing import get_action_dim
+from stable_baselines3.common.type_aliases import MaybeCallback
+from stable_baselines3.common.utils import configure_logger
+
+__all__ = ["DATASET_KEYS", "OfflineMixin", "replay_buffer_from_dataset"]
+
+DATASET_KEYS = ("observations", "actions", "rewards", "next_observations", "dones")
+
+SelfOffline = TypeVar("SelfOffline", bound="OfflineMixin")
+
+
+def replay_buffer_from_dataset(
+    data: Mapping[str, np.ndarray],
+    observation_space: spaces.Box,
+    action_space: spaces.Box,
+    device: th.device | str = "auto",
+) -> ReplayBuffer:
+    """Copy a dataset of transitions into a full SB3 ``ReplayBuffer`` of exactly its size.
+
+    :param data: arrays with the keys of :data:`DATASET_KEYS`, one row per transition. ``actions``
+        are in the env's units and are scaled to SB3's ``[-1, 1]`` (and clipped there, since the
+        tanh actor cannot output beyond it). ``dones`` means *termination*: a time-limit
+        truncation must not be marked done, or the value target is cut at the truncation.
+    :param observation_space: the model's observation space.
+    :param action_space: the model's (finite) ``Box`` action space.
+    :param device: device of the sampled tensors.
+    """
+    missing = [key for key in DATASET_KEYS if key not in data]
+    if missing:
+        raise ValueError(f"dataset lacks the keys {missing}; it needs {list(DATASET_KEYS)}")
+    n = len(data["observations"])
+    lengths = {key: len(data[key]) for key in DATASET_KEYS}
+    if n == 0 or len(set(lengths.values())) != 1:
+        raise ValueError(
+            f"dataset arrays must be non-empty and of one length, got lengths {lengths}"
+        )
+    obs_shape, action_dim = observation_space.shape, get_action_dim(action_space)
+    observations = np.asarray(data["observations"]).reshape(n, *obs_shape)
+    next_observations = np.asarray(data["next_observations"]).reshape(n, *obs_shape)
+    actions = np.asarray(data["actions"], dtype=np.float64).reshape(n, action_dim)
+    low, high = action_space.low, action_space.high
+    scaled_actions = np.clip(2.0 * (actions - low) / (high - low) - 1.0, -1.0, 1.0)
+
+    # timeouts stay 0: ``dones`` already excludes truncations, so nothing must be masked.
+    buffer = ReplayBuffer(
+        n,
+        observation_space,
+        action_space,
+        device=device,
+        n_envs=1,
+        handle_timeout_termination=False,
+    )
+    buffer.observations[:, 0] = observations
+    buffer.next_observations[:, 0] = next_observations
+    buffer.actions[:, 0] = scaled_actions
+    buffer.rewards[:, 0] = np.asarray(data["rewards"]).reshape(n)
+    buffer.dones[:, 0] = np.asarray(data["dones"]).reshape(n)
+    buffer.full, buffer.pos = True, 0
+    return buffer
+
+
+class OfflineMixin:
+    """Offline training, env-less construction and ``policy_value`` for SB3 off-policy algorithms.
+
+    The host class must be an SB3 ``OffPolicyAlgorithm`` whose ``train`` samples
+    ``self.replay_buffer`` and whose policy's ``_predict`` is its greedy action (TD3: the actor;
+    BCQ: the best perturbed VAE sample). Its ``__init__`` calls :meth:`_set_spaces` after SB3's
+    ``__init__`` and before ``_setup_model``.
+    """
+
+    @classmethod
+    def from_spaces(
+        cls: type[SelfOffline],
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        policy: Any = "MlpPolicy",
+        **kwargs: Any,
+    ) -> SelfOffline:
+        """Build a model without an env, e.g. for offline training on a dataset."""
+        return cls(
+            policy,
+            env=None,
+            observation_space=observation_space,
+            action_space=action_space,
+            **kwargs,
+        )
+
+    def _set_spaces(
+        self,
+        env: Any,
+        observation_space: spaces.Space | None,
+        action_space: spaces.Space | None,
+        setup_model: bool,
+    ) -> None:
+        """Take the spaces from the arguments when there is no env (SB3 takes them from the env only)."""
+        if env is not None:
+            for name, given in (
+                ("observation_space", observation_space),
+                ("action_space", action_space),
+            ):
+                if given is not None and given != getattr(self, name):
+                    raise ValueError(f"{name}={given} differs from the env's {getattr(self, name)}")
+            return
+        if observation_space is None or action_space is None:
+            # SB3's load() builds with env=None and no spaces, then restores them from the file.
+            if setup_model:
+                raise ValueError("without an env, pass both observation_space and action_space")
+            return
+        if not isinstance(action_space, spaces.Box) or not np.all(
+            np.isfinite([action_space.low, action_space.high])
+        ):
+            raise ValueError(f"action_space must be a Box with finite bounds, got {action_space}")
+        self.observation_space, self.action_space, self.n_envs = observation_space, action_space, 1
+
+    @property
+    def logger(self) -> Logger:
+        # SB3 configures the logger only inside learn(); train() called directly would fail.
+        if not hasattr(self, "_logger"):
+            self._logger = configure_logger(self.verbose, self.tensorboard_log, type(self).__name__)
+        return self._logger
+
+    def _as_replay_buffer(self, data: ReplayBuffer | Mapping[str, np.ndarray]) -> ReplayBuffer:
+        if not isinstance(data, ReplayBuffer):
+            return replay_buffer_from_dataset(
+                data, self.observation_space, self.action_space, self.device
+            )
+        if data.size() == 0:
+            raise ValueError("the replay buffer is empty")
+        if data.obs_shape != self.observation_space.shape or data.action_dim != get_action_dim(
+            self.action_space
+        ):
+            raise ValueError(
+                f"replay buffer holds observations {data.obs_shape} and {data.action_dim}-d actions, the model "
+                f"expects {self.observation_space.shape} and {get_action_dim(self.action_space)}-d"
+            )
+        return data
+
+    def learn_offline(
+        self: SelfOffline,
+        data: ReplayBuffer | Mapping[str, np.ndarray],
+        gradient_steps: int,
+        batch_size: int | None = None,
+        callback: MaybeCallback = None,
+        progress_bar: bool = False,
+        chunk_size: int = 1000,
+    ) -> SelfOffline:
+        """Train for ``gradient_steps`` gradient steps on ``data`` without touching an env.
+
+        :param data: an SB3 ``ReplayBuffer`` (actions already in ``[-1, 1]``, as SB3 stores them),
+            sampled in place, never copied; or a dict of arrays, converted by
+            :func:`replay_buffer_from_dataset` at every call (convert once yourself to avoid it).
+            The model's own ``replay_buffer`` is left as it was.
+        :param gradient_steps: number of gradient steps (``train`` iterations).
+        :param batch_size: minibatch size; the model's ``batch_size`` by default.
+        :param callback: SB3 callback(s). Offline, there are no env steps: ``on_step`` is called
+            once per chunk of ``chunk_size`` gradient steps (returning False stops training), and
+            ``num_timesteps`` counts gradient steps, so ``CheckpointCallback``/``EvalCallback``
+            frequencies are in chunks and their logs advance. Callbacks that read
+            ``training_env`` (``EvalCallback`` does) need a model built with an env.
+        :param progress_bar: show a tqdm progress bar over the gradient steps.
+        :param chunk_size: gradient steps per ``train`` call; the logger dumps, the callbacks run
+            and the progress bar moves once per chunk.
+        """
+        if gradient_steps < 0 or chunk_size < 1:
+            raise ValueError(
+                f"need gradient_steps >= 0 and chunk_size >= 1, got {gradient_steps}, {chunk_size}"
+            )
+        buffer = self._as_replay_buffer(data)
+        batch_size = self.batch_size if batch_size is None else batch_size
+        callback = self._init_callback(callback)
+        pbar = None
+        if progress_bar:
+            from tqdm import TqdmExperimentalWarning
+            from tqdm.rich import tqdm
+
+            with warnings.catch_warnings():  # as SB3's ProgressBarCallback, silence "rich is experimental"
+                warnings.simplefilter("ignore", TqdmExperimentalWarning)
+                pbar = tqdm(total=gradient_steps)
+
+        own_buffer, self.replay_buffer = self.replay_buffer, buffer
+        done = 0
+        callback.on_training_start(locals(), globals())
+        try:
+            while done < gradient_steps:
+                steps = min(chunk_size, gradient_steps - done)
+                # Learning-rate schedules run over this call's gradient steps.
+                self._current_progress_remaining = 1.0 - done / gradient_steps
+                self.train(gradient_steps=steps, batch_size=batch_size)
+                done += steps
+                self.num_timesteps += steps
+                self.logger.dump(step=self.num_timesteps)
+                if pbar is not None:
+                    pbar.update(steps)
+                callback.update_locals(locals())
+                if not callback.on_step():
+                    break
+        finally:
+            self.replay_buffer = own_buffer
+            if pbar is not None:
+                pbar.close()
+        callback.on_training_end()
+        return self
+
+    def policy_value(self, obs: th.Tensor) -> th.Tensor:
+        """``Q1(s, pi(s))`` for a batch of observations, shape ``(batch,)``, without gradients.
+
+        The surrogate fitness of a design (Eq. 10) is its mean over initial states.
+        """
+        obs = th.as_tensor(obs, dtype=th.float32, device=self.device)
+        self.policy.set_training_mode(False)
+        with th.no_grad():
+            return self.critic.q1_forward(obs, self.policy._predict(obs)).flatten()

@@ -1,0 +1,208 @@
+"""``C2Ant-v0``: Gymnasium's Ant-v5 with scalable thighs and shins."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+from gymnasium.envs.mujoco.ant_v5 import AntEnv
+
+from c2envs.morphology import MorphLike
+from c2envs.mujoco_base import MujocoMorphologyMixin, SpecSegment
+
+# The four leg bodies of ant.xml in XML order, with the names Ant-v5's documentation uses
+# for them ("back_leg" is the back left leg, "right_back_leg" the back right one).
+LEGS = {
+    "front_left": "front_left_leg",
+    "front_right": "front_right_leg",
+    "back_left": "back_leg",
+    "back_right": "right_back_leg",
+}
+MORPH_NAMES = tuple(f"{leg}_{part}" for leg in LEGS for part in ("thigh", "shin"))
+
+
+class C2AntEnv(MujocoMorphologyMixin, AntEnv):
+    r"""
+    ## Description
+    Gymnasium's [Ant-v5](https://gymnasium.farama.org/environments/mujoco/ant/) whose eight
+    leg segments (the thigh and the shin of each leg) can be lengthened or shortened: the Ant
+    co-design benchmark of the C2 paper (appendix "Simulation Environment Details").
+    Dynamics, action, reward, termination and physical observation are those of Ant-v5; at
+    the default design (all ones) the compiled model is the stock one bit for bit, so
+    trajectories from the same state and actions are identical to
+    ``gymnasium.make("Ant-v5")``'s.
+
+    The design vector is appended to the observation, so one policy can serve many designs.
+
+    ## Design Parameters
+    A design is a vector of 8 scale factors relative to the stock robot, each in
+    $[0.5, 1.5]$ (``env.unwrapped.morph_space``), default all ones
+    (``env.unwrapped.default_morph``). A factor $f$ multiplies its capsule's ``fromto``
+    (length and position along the leg) and, for a thigh, the position of the ankle body
+    attached at its end, so the leg stays attached; radii (0.08 m) and the fixed hip segment
+    between torso and hip joint (`aux_i_geom`) stay. Mass follows the geometry at the stock
+    density (``density="5"``): a longer segment is heavier.
+
+    Each leg is the XML body chain `<leg body>` -> `aux_i` (hip joint, thigh capsule) ->
+    unnamed ankle body (ankle joint, shin capsule); legs are in ant.xml order and named as in
+    Ant-v5's documentation.
+
+    | Num | Name                | Segment (geom in XML)              | Leg body         | Min | Max | Default | Stock length (m) |
+    |-----|---------------------|------------------------------------|------------------|-----|-----|---------|------------------|
+    | 0   | `front_left_thigh`  | thigh, hip_1 to ankle_1 (`left_leg_geom`)        | `front_left_leg`  | 0.5 | 1.5 | 1 | 0.283 |
+    | 1   | `front_left_shin`   | shin, ankle_1 to foot (`left_ankle_geom`)        | `front_left_leg`  | 0.5 | 1.5 | 1 | 0.566 |
+    | 2   | `front_right_thigh` | thigh, hip_2 to ankle_2 (`right_leg_geom`)       | `front_right_leg` | 0.5 | 1.5 | 1 | 0.283 |
+    | 3   | `front_right_shin`  | shin, ankle_2 to foot (`right_ankle_geom`)       | `front_right_leg` | 0.5 | 1.5 | 1 | 0.566 |
+    | 4   | `back_left_thigh`   | thigh, hip_3 to ankle_3 (`back_leg_geom`)        | `back_leg`        | 0.5 | 1.5 | 1 | 0.283 |
+    | 5   | `back_left_shin`    | shin, ankle_3 to foot (`third_ankle_geom`)       | `back_leg`        | 0.5 | 1.5 | 1 | 0.566 |
+    | 6   | `back_right_thigh`  | thigh, hip_4 to ankle_4 (`rightback_leg_geom`)   | `right_back_leg`  | 0.5 | 1.5 | 1 | 0.283 |
+    | 7   | `back_right_shin`   | shin, ankle_4 to foot (`fourth_ankle_geom`)      | `right_back_leg`  | 0.5 | 1.5 | 1 | 0.566 |
+
+    Lengths are between the centres of the capsule's end caps (the ``fromto`` length).
+
+    The design is set with ``gymnasium.make("C2Ant-v0", morph=[...])``, with
+    ``env.reset(options={"morph": m})`` (an array-like or a partial dict ``{name: value}``)
+    or by assigning ``env.unwrapped.morph = m`` (takes effect at the next reset). It persists
+    across later resets without options, so autoreset and vector envs keep it. For one
+    design per sub-env of a vector env:
+
+    ```python
+    envs = gymnasium.vector.SyncVectorEnv([lambda: gymnasium.make("C2Ant-v0")] * 2)
+    envs.set_attr("morph", [m1, m2])
+    obs, info = envs.reset(seed=0)
+    ```
+
+    Invalid designs (wrong length, unknown name, NaN, out of bounds) raise ``ValueError``
+    naming the parameter, its value and the allowed range; the env keeps its previous design.
+    With ``clip_morph=True`` out-of-range values are clipped instead.
+
+    ## Action Space
+    As Ant-v5: a `Box(-1, 1, (8,), float32)` of torques (gear 150) on the hinges, in the
+    XML's actuator order.
+
+    | Num | Action                                      | Control Min | Control Max | Joint (XML) | Type (Unit)  |
+    |-----|---------------------------------------------|-------------|-------------|-------------|--------------|
+    | 0   | Torque between torso and back right thigh   | -1          | 1           | `hip_4`     | torque (N m) |
+    | 1   | Torque between back right thigh and shin    | -1          | 1           | `ankle_4`   | torque (N m) |
+    | 2   | Torque between torso and front left thigh   | -1          | 1           | `hip_1`     | torque (N m) |
+    | 3   | Torque between front left thigh and shin    | -1          | 1           | `ankle_1`   | torque (N m) |
+    | 4   | Torque between torso and front right thigh  | -1          | 1           | `hip_2`     | torque (N m) |
+    | 5   | Torque between front right thigh and shin   | -1          | 1           | `ankle_2`   | torque (N m) |
+    | 6   | Torque between torso and back left thigh    | -1          | 1           | `hip_3`     | torque (N m) |
+    | 7   | Torque between back left thigh and shin     | -1          | 1           | `ankle_3`   | torque (N m) |
+
+    ## Observation Space
+    The Ant-v5 observation followed by the design vector; by default a
+    `Box(-Inf, Inf, (113,), float64)` whose last 8 entries are bounded by ``morph_space``.
+    ``env.unwrapped.observation_structure`` gives the lengths of the parts in order
+    (``{"skipped_qpos": 2, "qpos": 13, "qvel": 14, "cfrc_ext": 78, "morph": 8}``).
+
+    | Num     | Observation                                                     | Min  | Max | Type (Unit)              |
+    |---------|-----------------------------------------------------------------|------|-----|--------------------------|
+    | 0       | z-coordinate of the torso                                       | -Inf | Inf | position (m)             |
+    | 1-4     | orientation of the torso (quaternion w, x, y, z)                | -Inf | Inf | (1)                      |
+    | 5-12    | hip and ankle angles of legs 1 to 4 (`hip_1`, `ankle_1`, ...)   | -Inf | Inf | angle (rad)              |
+    | 13-15   | linear velocity of the torso                                    | -Inf | Inf | velocity (m/s)           |
+    | 16-18   | angular velocity of the torso                                   | -Inf | Inf | angular velocity (rad/s) |
+    | 19-26   | hip and ankle angular velocities of legs 1 to 4                 | -Inf | Inf | angular velocity (rad/s) |
+    | 27-104  | `cfrc_ext` of the 13 bodies (force and torque, 6 each)          | -Inf | Inf | N, N m                   |
+    | 105-112 | design: `front_left_thigh` ... `back_right_shin` factors        | 0.5  | 1.5 | scale factor (1)         |
+
+    ``exclude_current_positions_from_observation=False`` prepends the torso's x and y, and
+    ``include_cfrc_ext_in_observation=False`` drops the 78 contact-force entries, as in
+    Ant-v5.
+
+    **Difference from the paper.** The paper's Ant state has 41 numbers: ``qpos`` (15,
+    including the torso's x and y), ``qvel`` (14), the torso's rotation matrix (9) and its
+    position (3), without contact forces. This env keeps Ant-v5's observation (105 numbers
+    by default: no x, y, rotation matrix or repeated position, but 78 contact forces) and
+    appends the 8 design factors, which the paper concatenates to the state inside the
+    agent. ``include_cfrc_ext_in_observation=False`` and
+    ``exclude_current_positions_from_observation=False`` give the paper's first 29 numbers.
+
+    ## Rewards
+    As Ant-v5: ***reward*** *=* *healthy_reward + forward_reward - ctrl_cost - contact_cost*
+    (weights 1, 1, 0.5 and 5e-4). The paper's
+    $r_t = (x_{t+1} - x_t) / \alpha_1 - \alpha_2 \|a_t\|^2 + \alpha_3$ is this reward with
+    $\alpha_1 = dt = 0.05$, $\alpha_2 = 0.5$, $\alpha_3 = 1$ and ``contact_cost_weight=0``.
+
+    ## Starting State
+    As Ant-v5 (uniform noise of ``reset_noise_scale`` on ``qpos``, Gaussian on ``qvel``)
+    around the design's initial pose. The torso starts at the height that puts the robot's
+    lowest point, in the pose the joint limits give it right after a reset (ankles at their
+    nearest limit, 30 degrees down), as high above the floor as the stock robot's (0.387 m
+    at the stock torso height 0.75 m): long shins never start inside the floor and all
+    designs drop onto their feet from the same height. For the default design the torso
+    height is exactly 0.75 m.
+
+    ## Episode End
+    ### Termination
+    As Ant-v5, with the healthy range adapted to the design: the Ant is unhealthy when its
+    state is not finite or the torso's z is outside ``env.unwrapped.healthy_z_range``. The
+    ``healthy_z_range`` argument is the range for the stock design, $(z_{min}, z_{max})$
+    (default $(0.2, 1.0)$); a design uses $(z_{min}, z_{max} + \Delta z)$, where
+    $\Delta z$ is its initial torso height minus the stock 0.75 m. The upper bound flags a
+    torso far above standing height, and a design stands higher by about $\Delta z$ (with zero
+    action the stock Ant settles at 0.38 m, all-1.5 at 0.52 m, $\Delta z = 0.14$ m); the
+    lower bound lies below the radius of the torso sphere (0.25 m), which no design changes.
+    The default design keeps exactly $(0.2, 1.0)$.
+
+    ### Truncation
+    After 1000 steps (``max_episode_steps``), or at once when MuJoCo reports a numerical
+    failure (NaN/Inf/huge ``qpos``, ``qvel``, ``qacc`` or ``ctrl``, or any other MuJoCo
+    warning) during the step: then ``info["physics_error"]`` describes it (the other
+    ``info`` entries are not meaningful), the observation is the last valid one, the
+    reward is 0 and ``terminated`` is False.
+
+    ## Arguments
+    | Parameter         | Type                    | Default      | Description                                                                  |
+    |-------------------|-------------------------|--------------|------------------------------------------------------------------------------|
+    | `morph`           | **array-like \| dict**  | `None`       | Initial design (all ones if `None`), see Design Parameters                   |
+    | `clip_morph`      | **bool**                | `False`      | Clip out-of-range design values instead of raising `ValueError`              |
+    | `healthy_z_range` | **tuple**               | `(0.2, 1.0)` | Healthy torso height range of the stock design, adapted per design (see Termination) |
+    | `xml_file`, `frame_skip`, `default_camera_config`, `forward_reward_weight`, `ctrl_cost_weight`, `contact_cost_weight`, `healthy_reward`, `main_body`, `terminate_when_unhealthy`, `contact_force_range`, `reset_noise_scale`, `exclude_current_positions_from_observation`, `include_cfrc_ext_in_observation`, `render_mode`, `width`, `height`, ... | | | Passed to Ant-v5 unchanged, with its defaults. A custom `xml_file` must have the stock leg structure. |
+
+    ## Other Methods
+    ``env.unwrapped.export_design(path)`` writes the current robot as MJCF and returns its
+    segment lengths and masses.
+
+    ## Version History
+    * v0: Initial version, based on Ant-v5.
+    """
+
+    def __init__(
+        self,
+        morph: MorphLike | None = None,
+        *,
+        clip_morph: bool = False,
+        healthy_z_range: tuple[float, float] = (0.2, 1.0),
+        **kwargs: Any,
+    ) -> None:
+        self._init_morphology(MORPH_NAMES, morph, clip_morph=clip_morph)
+        self._stock_healthy_z_range = (float(healthy_z_range[0]), float(healthy_z_range[1]))
+        AntEnv.__init__(self, healthy_z_range=healthy_z_range, **kwargs)
+        self._finish_morphology(
+            morph=morph, clip_morph=clip_morph, healthy_z_range=healthy_z_range, **kwargs
+        )
+
+    @property
+    def healthy_z_range(self) -> tuple[float, float]:
+        """The torso height range of a healthy Ant for the current design."""
+        return self._healthy_z_range
+
+    def _design_built(self) -> None:
+        # The upper bound (a torso far above its standing height: jumping or flipping) moves
+        # with the design's standing height, measured by the initial-height shift. The lower
+        # bound is below the torso sphere's radius (0.25 m), a property of the torso that no
+        # design changes, so it stays.
+        low, high = self._stock_healthy_z_range
+        self._healthy_z_range = (low, high + self._lift)
+
+    def _segments(self, spec: mujoco.MjSpec) -> list[SpecSegment]:
+        # leg body -> hip body (aux_i: thigh capsule) -> unnamed ankle body (shin capsule).
+        segments: list[SpecSegment] = []
+        for body in LEGS.values():
+            hip = spec.body(body).first_body()
+            ankle = hip.first_body()
+            segments += [(hip.first_geom(), ankle), (ankle.first_geom(), None)]
+        return segments

@@ -1,0 +1,560 @@
+"""C2Quadruped-v0: the C2 paper's four-legged robot in PyBullet, driven by a CPG."""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import math
+import os
+import shutil
+import sys
+import tempfile
+import weakref
+from collections.abc import Iterator, Mapping
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces, utils
+
+from c2envs.cpg import CPG
+from c2envs.morphology import MorphLike, MorphologyMixin
+from c2envs.quadruped_urdf import (
+    LEG_NAMES,
+    MORPH_NAMES,
+    NOMINAL_DIMENSIONS,
+    QuadrupedDimensions,
+    build_urdf,
+    quadruped_dimensions,
+)
+
+
+@contextlib.contextmanager
+def _quiet_stdio() -> Iterator[None]:
+    """Silence fds 1 and 2: pybullet prints its build line to stderr at import and
+    ``argv[0]=`` to stdout (C stdio, flushed here before the fds come back) at connect."""
+    for stream in (sys.stdout, sys.stderr):
+        if stream is not None:
+            stream.flush()
+    try:
+        saved = (os.dup(1), os.dup(2))
+    except OSError:  # fd 1 or 2 closed: nothing to silence
+        yield
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
+        yield
+    finally:
+        with contextlib.suppress(OSError, AttributeError, TypeError):  # no libc lookup
+            ctypes.CDLL(None).fflush(None)
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, devnull):
+            os.close(fd)
+
+
+with _quiet_stdio():
+    import pybullet as p
+import pybullet_data  # noqa: E402  (after the quiet pybullet import)
+from pybullet_utils import bullet_client  # noqa: E402
+
+# Phase offsets in action units (offset = pi * action), legs LF, RF, LH, RH.
+GAITS: dict[str, np.ndarray] = {
+    # four-beat lateral sequence LF, RH, RF, LH at quarter periods
+    "walk": np.array([0.0, 1.0, -0.5, 0.5]),
+    # diagonal pairs (LF, RH) and (RF, LH) in phase, the pairs in anti-phase
+    "trot": np.array([0.0, 1.0, 1.0, 0.0]),
+    # lateral pairs (LF, LH) and (RF, RH) in phase, the pairs in anti-phase
+    "pace": np.array([0.0, 1.0, 0.0, 1.0]),
+    # front pair against rear pair
+    "bound": np.array([0.0, 0.0, 1.0, 1.0]),
+}
+for _gait in GAITS.values():
+    _gait.setflags(write=False)
+
+
+class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
+    r"""
+    ## Description
+    The four-legged robot of the C2 paper (appendix "Physical Experiment Details"): a 3D-printed
+    PLA box body and four cylindrical legs, each on one MG90S hip servo turning about the
+    body's lateral (y) axis. A central pattern generator (:class:`c2envs.cpg.CPG`, Eqs. 17-21
+    of the paper) runs inside the env at the physics rate and commands the servo positions;
+    the agent chooses the four CPG phase offsets, i.e. the gait. The goal is to move forward
+    (+x) as fast as possible. The URDF is generated with yourdfpy for each design and loaded
+    into a private PyBullet client (``DIRECT`` mode, so several envs can share a process).
+
+    Legs are ordered as in the paper: left front (LF), right front (RF), left rear (LH),
+    right rear (RH). :data:`GAITS` holds actions for the walk, trot, pace and bound gaits;
+    held for 10 s by the default robot they all move it forwards, at mean speeds of about
+    0.50 (walk), 0.22 (trot), 0.17 (pace) and 0.22 m/s (bound); pace and bound also turn.
+
+    ## Default robot (design all ones)
+    | Part | Size (m) | Mass (kg) |
+    |------|----------|-----------|
+    | body box (L x W x H) | 0.16 x 0.08 x 0.03 | 0.0952 PLA + 0.1066 fixed = 0.2018 |
+    | each leg (length, radius) | 0.08, 0.008 | 0.0040 |
+    | whole robot | standing height 0.08 | 0.2178 |
+
+    PLA (1240 kg/m^3) at an effective fill of 20 % (``infill``), i.e. 248 kg/m^3: a 2 mm-walled
+    hollow box of the default body size weighs about the same as the 20 %-filled solid. The
+    fixed mass lumped into the body is four MG90S servos (4 x 13.4 g), an Arduino Nano
+    (ATmega328, 7 g), two 14500 cells (2 x 20 g) and two SX1308 boost converters (2 x 3 g):
+    0.1066 kg. The body inertia is that of a uniform solid box of the whole body mass; legs use
+    the solid-cylinder formula. Hip axes sit at mid-height of the body, at
+    ``x = +-(L/2 - r)``, ``y = +-(W/2 + r)``; the joint axis is -y, so a positive hip angle
+    swings the foot forwards (with that sign the paper's positive offset X makes the classic
+    gaits walk forwards).
+
+    Servo model: PyBullet ``POSITION_CONTROL`` with ``force`` = stall torque 0.22 N m
+    (MG90S: 2.0-2.8 kg cm), ``maxVelocity`` = 10.5 rad/s (0.1 s / 60 deg) and a proportional
+    gain of ``servo_position_gain`` (200 1/s: desired joint speed per rad of error), hip range
+    +-90 deg. The CPG's commanded peak speed ``2 pi f R`` = 25 rad/s exceeds the servo's
+    10.5 rad/s, so the legs do not reach the commanded amplitude R = 0.4 rad. Measured in this
+    env (default robot, each of the four gaits, hip angles sampled at the physics rate after
+    the first second): the hips swing with an amplitude (half peak-to-peak) of 0.25-0.27 rad,
+    about 65 % of R, close to the slew-rate bound ``speed / (4 f)`` = 0.26 rad, and lag the
+    command. With ``servo_speed=100`` the full 0.4 rad is reached.
+
+    ## Rates
+    Physics at 500 Hz (``physics_dt`` = 2 ms) with the CPG integrated at the same rate;
+    control at 100 Hz (``frame_skip`` = 5, ``dt`` = 10 ms), so an action holds for 5 physics
+    steps, a 10 Hz CPG period spans 10 control steps and a 1000-step episode lasts 10 s.
+
+    ## Action Space
+    ``Box(-1, 1, (4,), float32)``: normalised CPG phase offsets; ``varphi_i = pi * a_i`` (rad),
+    and the pairwise biases of Eq. 21 are ``varphi_ij = varphi_j - varphi_i``. Values outside
+    [-1, 1] are clipped; -1 and 1 give the same steady gait. The CPG uses the paper's linear
+    coupling, which locks to any commanded offsets from any state (see :mod:`c2envs.cpg`).
+
+    | Num | Action | Leg |
+    |-----|--------|-----|
+    | 0 | phase offset / pi | left front |
+    | 1 | phase offset / pi | right front |
+    | 2 | phase offset / pi | left rear |
+    | 3 | phase offset / pi | right rear |
+
+    ## Observation Space
+    46 numbers (float64): the paper's 40-number state, then the design. Names and lengths are
+    in ``observation_structure``.
+
+    | Slice | Name | Observation | Unit |
+    |-------|------|-------------|------|
+    | 0:3 | body_pos | body position x, y, z (world) | m |
+    | 3:6 | body_rpy | body roll, pitch, yaw | rad |
+    | 6:9 | body_linvel | body linear velocity (world frame) | m/s |
+    | 9:12 | body_angvel | body angular velocity (world frame) | rad/s |
+    | 12:16 | joint_pos | hip angles LF, RF, LH, RH | rad |
+    | 16:20 | joint_vel | hip angular velocities | rad/s |
+    | 20:28 | joint_pos_history | hip angles 1 and 2 control steps ago | rad |
+    | 28:36 | joint_vel_history | hip velocities 1 and 2 control steps ago | rad/s |
+    | 36:40 | prev_action | the action just applied (clipped) | - |
+    | 40:46 | morph | the design (scale factors) | - |
+
+    At reset the histories repeat the initial joint state and ``prev_action`` is zero.
+
+    ## Rewards
+    ``r_t = (x_{t+1} - x_t) / alpha_1 - alpha_2 ||a_t||^2 + alpha_3`` (paper), with ``x`` the
+    body's x position and ``a_t`` the clipped action. Defaults: ``alpha_1`` = ``dt`` (10 ms),
+    so the first term is the forward velocity in m/s; ``alpha_2`` = 0.01: phase offsets cost
+    no energy, so the term (at most 0.04 per step, against speeds of 0.2-0.5 m/s) only
+    prefers small offsets among equivalent ones (shifting all four by the same angle gives
+    the same gait); ``alpha_3`` = 0, no bonus for merely staying up (termination already
+    forfeits future progress). ``info``
+    carries ``reward_forward``, ``reward_ctrl``, ``reward_constant``, ``x_position``,
+    ``y_position`` and ``x_velocity``.
+
+    ## Starting State
+    Body at the origin, pitched by the design's standing pitch ``pitch_0`` (all four feet level;
+    0 when front and rear legs are equal) with its lowest point (body corner or foot rim)
+    ``spawn_clearance`` above the floor, so no design starts inside it; hip angles and
+    velocities uniform in +-``reset_noise_scale`` (drawn from ``self.np_random``). The CPG
+    starts at phase 0, amplitude 0 and offset 0, so the first commands are 0 and the amplitude
+    ramps up within about 0.2 s. Designs with a short body and unequal legs stand so steeply
+    that they tip onto the body's nose and tend to flip.
+
+    ## Episode End
+    Terminated when the body flips, ``|roll| > max_tilt`` or ``|pitch - pitch_0| > max_tilt``
+    (default 1.0 rad, with ``pitch_0 = atan2(l_rear - l_front, hip spacing)`` the design's
+    standing pitch), or falls, body centre ``z < H/2 + fall_height_fraction * min(l_front,
+    l_rear)`` (default fraction 0.5: 0.055 m for the default robot, standing at 0.08 m).
+    Truncated after 1000 steps (registration), or at once with ``info["physics_error"]`` when
+    the simulation state becomes non-finite (the last finite observation is returned; the
+    next reset rebuilds the simulation).
+
+    ## Design Parameters
+    Scale factors in [0.5, 1.5] of the nominal dimensions (``nominal_dimensions``); left and
+    right legs stay equal; the body height (0.03 m) is not scaled.
+
+    | Num | Name | Meaning | Bounds | Default (m) |
+    |-----|------|---------|--------|-------------|
+    | 0 | body_length | body box length (x) | [0.5, 1.5] | 0.16 |
+    | 1 | body_width | body box width (y) | [0.5, 1.5] | 0.08 |
+    | 2 | front_leg_length | front leg cylinder length | [0.5, 1.5] | 0.08 |
+    | 3 | front_leg_radius | front leg cylinder radius | [0.5, 1.5] | 0.008 |
+    | 4 | rear_leg_length | rear leg cylinder length | [0.5, 1.5] | 0.08 |
+    | 5 | rear_leg_radius | rear leg cylinder radius | [0.5, 1.5] | 0.008 |
+
+    ``export_design(path)`` writes the current URDF (the file the env loads) and returns
+    ``{"morph": {name: factor}, "dimensions_m": {...}, "link_mass_kg": {link: mass},
+    "fixed_mass_kg": float, "total_mass_kg": float, "path": str}``.
+
+    ## Arguments
+    | Argument | Default | Meaning |
+    |----------|---------|---------|
+    | morph | ones | initial design (array-like or partial dict) |
+    | clip_morph | False | clip out-of-range designs instead of raising |
+    | render_mode | None | None or "rgb_array" (PyBullet tiny renderer, headless) |
+    | physics_dt | 0.002 | physics (and CPG) step, s |
+    | frame_skip | 5 | physics steps per action |
+    | nominal_dimensions | see table | sizes at scale 1 plus body_height, m |
+    | material_density | 1240.0 | PLA density, kg/m^3 |
+    | infill | 0.2 | effective fill fraction of the printed parts |
+    | fixed_body_mass | 0.1066 | servos and electronics lumped into the body, kg |
+    | servo_torque | 0.22 | servo stall torque, N m |
+    | servo_speed | 10.5 | servo speed limit, rad/s |
+    | servo_position_gain | 200.0 | desired joint speed per rad of position error, 1/s |
+    | joint_range | pi/2 | symmetric hip limit, rad |
+    | lateral_friction | 0.8 | friction coefficient of the robot's links (floor: 1.0) |
+    | cpg_frequency | 10.0 | CPG frequency f, Hz |
+    | cpg_amplitude | 0.4 | CPG amplitude R, rad |
+    | cpg_offset | 0.04 | CPG offset X, rad |
+    | cpg_a_r | 20.0 | amplitude gain a_r, 1/s |
+    | cpg_a_x | 20.0 | offset gain a_x, 1/s |
+    | cpg_coupling | 20.0 | coupling weight mu between distinct oscillators, 1/s |
+    | alpha_1 | None (= dt) | divisor of the forward progress, s |
+    | alpha_2 | 0.01 | weight of the action cost |
+    | alpha_3 | 0.0 | constant reward per step |
+    | max_tilt | 1.0 | flip threshold on roll and pitch deviation, rad |
+    | fall_height_fraction | 0.5 | fall threshold, fraction of the shorter leg above H/2 |
+    | spawn_clearance | 0.01 | initial gap under the robot's lowest point, m |
+    | reset_noise_scale | 0.05 | initial hip angle (rad) and velocity (rad/s) noise |
+    | width, height | 320, 240 | rendered frame size, pixels |
+    | camera_distance, camera_yaw, camera_pitch | 0.6, 50.0, -25.0 | tracking camera (m, deg) |
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
+    design_file_suffix = ".urdf"  # what export_design writes
+
+    def __init__(
+        self,
+        morph: MorphLike | None = None,
+        *,
+        clip_morph: bool = False,
+        render_mode: str | None = None,
+        physics_dt: float = 0.002,
+        frame_skip: int = 5,
+        nominal_dimensions: Mapping[str, float] = NOMINAL_DIMENSIONS,
+        material_density: float = 1240.0,
+        infill: float = 0.2,
+        fixed_body_mass: float = 0.1066,
+        servo_torque: float = 0.22,
+        servo_speed: float = 10.5,
+        servo_position_gain: float = 200.0,
+        joint_range: float = math.pi / 2,
+        lateral_friction: float = 0.8,
+        cpg_frequency: float = 10.0,
+        cpg_amplitude: float = 0.4,
+        cpg_offset: float = 0.04,
+        cpg_a_r: float = 20.0,
+        cpg_a_x: float = 20.0,
+        cpg_coupling: float = 20.0,
+        alpha_1: float | None = None,
+        alpha_2: float = 0.01,
+        alpha_3: float = 0.0,
+        max_tilt: float = 1.0,
+        fall_height_fraction: float = 0.5,
+        spawn_clearance: float = 0.01,
+        reset_noise_scale: float = 0.05,
+        width: int = 320,
+        height: int = 240,
+        camera_distance: float = 0.6,
+        camera_yaw: float = 50.0,
+        camera_pitch: float = -25.0,
+    ) -> None:
+        # Pickling and deepcopy rebuild the env from these (see __getstate__).
+        utils.EzPickle.__init__(self, **{k: v for k, v in locals().items() if k != "self"})
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        missing = {*MORPH_NAMES, "body_height"} - set(nominal_dimensions)
+        if missing:
+            raise ValueError(f"nominal_dimensions lacks {sorted(missing)}")
+        self._init_morphology(MORPH_NAMES, morph, clip_morph=clip_morph)
+        self.render_mode = render_mode
+        self.physics_dt = float(physics_dt)
+        self.frame_skip = int(frame_skip)
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+        self._nominal = dict(nominal_dimensions)
+        self._mass_model = {
+            "material_density": material_density,
+            "infill": infill,
+            "fixed_body_mass": fixed_body_mass,
+            "servo_torque": servo_torque,
+            "servo_speed": servo_speed,
+            "joint_range": joint_range,
+        }
+        # PyBullet's motor asks for joint speed kp * error / dt, so kp = gain * dt.
+        self._servo_kp = servo_position_gain * self.physics_dt
+        self._lateral_friction = lateral_friction
+        self._cpg = CPG(
+            num_oscillators=4,
+            frequency=cpg_frequency,
+            amplitude=cpg_amplitude,
+            offset=cpg_offset,
+            a_r=cpg_a_r,
+            a_x=cpg_a_x,
+            coupling=cpg_coupling,
+        )
+        self.alpha_1 = self.dt if alpha_1 is None else float(alpha_1)
+        self.alpha_2 = float(alpha_2)
+        self.alpha_3 = float(alpha_3)
+        self.max_tilt = float(max_tilt)
+        self.fall_height_fraction = float(fall_height_fraction)
+        self.spawn_clearance = float(spawn_clearance)
+        self.reset_noise_scale = float(reset_noise_scale)
+        self.width, self.height = int(width), int(height)
+        self._camera = (float(camera_distance), float(camera_yaw), float(camera_pitch))
+
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+        self.observation_structure: dict[str, int] = {
+            "body_pos": 3,
+            "body_rpy": 3,
+            "body_linvel": 3,
+            "body_angvel": 3,
+            "joint_pos": 4,
+            "joint_vel": 4,
+            "joint_pos_history": 8,
+            "joint_vel_history": 8,
+            "prev_action": 4,
+            "morph": len(MORPH_NAMES),
+        }
+        n_phys = sum(self.observation_structure.values()) - len(MORPH_NAMES)
+        self.observation_space = spaces.Box(
+            low=np.concatenate([np.full(n_phys, -np.inf), self.morph_space.low]),
+            high=np.concatenate([np.full(n_phys, np.inf), self.morph_space.high]),
+            dtype=np.float64,
+        )
+
+        self._tmpdir = tempfile.mkdtemp(prefix="c2quadruped_")
+        # Remove the temp dir even if close() is never called.
+        self._finalizer = weakref.finalize(self, shutil.rmtree, self._tmpdir, ignore_errors=True)
+        self._urdf_path = os.path.join(self._tmpdir, "quadruped.urdf")
+        with _quiet_stdio():
+            self._bullet = bullet_client.BulletClient(connection_mode=p.DIRECT)
+        self._closed = False
+        self._build_simulation()
+
+        self._prev_action = np.zeros(4)
+        self._joint_pos_hist = np.zeros((2, 4))
+        self._joint_vel_hist = np.zeros((2, 4))
+        self._last_obs = np.zeros(self.observation_space.shape)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # Carry the current design, not the one given at construction.
+        state = utils.EzPickle.__getstate__(self)
+        state["_ezpickle_kwargs"] = {**state["_ezpickle_kwargs"], "morph": self._morph.tolist()}
+        return state
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def dt(self) -> float:
+        """Control period, s."""
+        return self.physics_dt * self.frame_skip
+
+    @property
+    def dimensions(self) -> QuadrupedDimensions:
+        """Physical dimensions and masses of the current design."""
+        return quadruped_dimensions(self._morph, self._nominal, **self._mass_model)
+
+    @property
+    def cpg(self) -> CPG:
+        """The env's CPG (its state is reset with the env)."""
+        return self._cpg
+
+    # ------------------------------------------------------------------ simulation
+    def _apply_morph(self) -> None:
+        self._build_simulation()
+
+    def _build_simulation(self) -> None:
+        """(Re)create floor and robot for ``self._morph``; save the spawn state."""
+        dims = self.dimensions
+        with open(self._urdf_path, "wb") as f:
+            f.write(build_urdf(dims).write_xml_string())
+        bc = self._bullet
+        bc.resetSimulation()
+        bc.setGravity(0.0, 0.0, -9.81)
+        bc.setPhysicsEngineParameter(fixedTimeStep=self.physics_dt, numSubSteps=0)
+        # The floor may come from PyBullet's file cache (its mesh is the slow part of a
+        # rebuild); the robot must not, since every design reuses the same URDF path.
+        bc.setPhysicsEngineParameter(enableFileCaching=1)
+        bc.loadURDF(os.path.join(pybullet_data.getDataPath(), "plane.urdf"))
+        bc.setPhysicsEngineParameter(enableFileCaching=0)
+        # Spawn standing: pitched so that all feet are level, lowest point just above the floor.
+        self._standing_pitch = dims.standing_pitch
+        self._spawn_z = dims.lowest_point(self._standing_pitch) + self.spawn_clearance
+        self._robot = bc.loadURDF(
+            self._urdf_path,
+            basePosition=[0.0, 0.0, self._spawn_z],
+            baseOrientation=bc.getQuaternionFromEuler([0.0, self._standing_pitch, 0.0]),
+            flags=p.URDF_USE_INERTIA_FROM_FILE | p.URDF_USE_IMPLICIT_CYLINDER,
+        )
+        for link in range(-1, 4):
+            bc.changeDynamics(self._robot, link, lateralFriction=self._lateral_friction)
+        self._fall_z = dims.body_height / 2 + self.fall_height_fraction * min(
+            dims.front_leg_length, dims.rear_leg_length
+        )
+        self._state_id = bc.saveState()
+        self._sim_broken = False
+        # Bound once: BulletClient builds a new partial on every attribute access.
+        self._step_simulation = bc.stepSimulation
+        self._motor = bc.setJointMotorControl2
+        self._motor_args = {
+            "controlMode": p.POSITION_CONTROL,
+            "force": dims.servo_torque,
+            "maxVelocity": dims.servo_speed,
+            "positionGain": self._servo_kp,
+            "velocityGain": 1.0,
+        }
+
+    def _read_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Body pose, body velocity, joint positions and joint velocities."""
+        bc = self._bullet
+        pos, quat = bc.getBasePositionAndOrientation(self._robot)
+        linvel, angvel = bc.getBaseVelocity(self._robot)
+        joints = bc.getJointStates(self._robot, range(4))
+        pose = np.array([*pos, *bc.getEulerFromQuaternion(quat)])
+        vel = np.array([*linvel, *angvel])
+        q = np.array([j[0] for j in joints])
+        qd = np.array([j[1] for j in joints])
+        return pose, vel, q, qd
+
+    def _get_obs(
+        self, pose: np.ndarray, vel: np.ndarray, q: np.ndarray, qd: np.ndarray
+    ) -> np.ndarray:
+        return np.concatenate(
+            [
+                pose,
+                vel,
+                q,
+                qd,
+                self._joint_pos_hist.ravel(),
+                self._joint_vel_hist.ravel(),
+                self._prev_action,
+                self._morph,
+            ]
+        )
+
+    # ------------------------------------------------------------------ gym API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        self._morph_from_reset_options(options)
+        super().reset(seed=seed)
+        if self._sim_broken:
+            self._build_simulation()
+        bc = self._bullet
+        bc.restoreState(self._state_id)
+        s = self.reset_noise_scale
+        q0 = self.np_random.uniform(-s, s, size=4)
+        qd0 = self.np_random.uniform(-s, s, size=4)
+        for j in range(4):
+            bc.resetJointState(self._robot, j, q0[j], qd0[j])
+        self._cpg.reset()
+        self._prev_action = np.zeros(4)
+        pose, vel, q, qd = self._read_state()
+        self._joint_pos_hist = np.stack([q, q])
+        self._joint_vel_hist = np.stack([qd, qd])
+        self._last_obs = self._get_obs(pose, vel, q, qd)
+        return self._last_obs.copy(), {"x_position": pose[0], "y_position": pose[1]}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        a = np.asarray(action, dtype=np.float64).reshape(4)
+        if not np.all(np.isfinite(a)):
+            return self._physics_error("non-finite action")
+        a = np.clip(a, -1.0, 1.0)
+        x_before = self._last_obs[0]
+        q_prev, qd_prev = self._last_obs[12:16], self._last_obs[16:20]
+        self._cpg.set_phase_offsets(np.pi * a)
+        try:
+            for _ in range(self.frame_skip):
+                theta = self._cpg.step(self.physics_dt)
+                for j in range(4):
+                    self._motor(self._robot, j, targetPosition=theta[j], **self._motor_args)
+                self._step_simulation()
+            pose, vel, q, qd = self._read_state()
+        except p.error as exc:  # e.g. the physics server went away
+            return self._physics_error(f"pybullet error: {exc}")
+        if not all(np.isfinite(arr).all() for arr in (pose, vel, q, qd)):
+            return self._physics_error("non-finite simulation state")
+
+        self._joint_pos_hist = np.stack([q_prev, self._joint_pos_hist[0]])
+        self._joint_vel_hist = np.stack([qd_prev, self._joint_vel_hist[0]])
+        self._prev_action = a
+        obs = self._get_obs(pose, vel, q, qd)
+        self._last_obs = obs
+
+        forward = (pose[0] - x_before) / self.alpha_1
+        ctrl = -self.alpha_2 * float(a @ a)
+        reward = forward + ctrl + self.alpha_3
+        roll, pitch = pose[3], pose[4]
+        terminated = bool(
+            abs(roll) > self.max_tilt
+            or abs(pitch - self._standing_pitch) > self.max_tilt
+            or pose[2] < self._fall_z
+        )
+        info = {
+            "x_position": pose[0],
+            "y_position": pose[1],
+            "x_velocity": (pose[0] - x_before) / self.dt,
+            "reward_forward": forward,
+            "reward_ctrl": ctrl,
+            "reward_constant": self.alpha_3,
+        }
+        return obs.copy(), float(reward), terminated, False, info
+
+    def _physics_error(self, message: str) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        self._sim_broken = True
+        return self._last_obs.copy(), 0.0, False, True, {"physics_error": message}
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        bc = self._bullet
+        target, _ = bc.getBasePositionAndOrientation(self._robot)
+        distance, yaw, pitch = self._camera
+        view = bc.computeViewMatrixFromYawPitchRoll(target, distance, yaw, pitch, 0.0, 2)
+        proj = bc.computeProjectionMatrixFOV(60.0, self.width / self.height, 0.01, 20.0)
+        _, _, rgba, _, _ = bc.getCameraImage(
+            self.width, self.height, view, proj, renderer=p.ER_TINY_RENDERER
+        )
+        return np.asarray(rgba, dtype=np.uint8).reshape(self.height, self.width, 4)[..., :3]
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            self._bullet.disconnect()
+            self._finalizer()
+
+    # ------------------------------------------------------------------ design export
+    def export_design(self, path: str | os.PathLike[str]) -> dict[str, Any]:
+        """Write the current robot's URDF to ``path``; return design, sizes (m), masses (kg)."""
+        dims = self.dimensions
+        path = os.fspath(path)
+        with open(path, "wb") as f:
+            f.write(build_urdf(dims).write_xml_string())
+        return {
+            "morph": self.morph_dict(),
+            "dimensions_m": {
+                name: getattr(dims, name)
+                for name in (*MORPH_NAMES[:2], "body_height", *MORPH_NAMES[2:])
+            },
+            "link_mass_kg": {
+                "body": dims.body_mass,
+                **{f"{leg}_leg": dims.leg(leg)[2] for leg in LEG_NAMES},
+            },
+            "fixed_mass_kg": self._mass_model["fixed_body_mass"],
+            "total_mass_kg": dims.total_mass,
+            "path": path,
+        }

@@ -1,0 +1,178 @@
+"""BetaController rules (Eq. 13 and variants) and AdaptiveBCTD3 (Eq. 12)."""
+
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from c2algos import AdaptiveBCTD3, BetaController
+
+SMALL = dict(policy_kwargs=dict(net_arch=[32, 32]), seed=0)
+
+
+@pytest.fixture(autouse=True)
+def one_torch_thread():
+    # On a small shared CPU, intra-op threads contend and slow small nets down many-fold.
+    threads = th.get_num_threads()
+    th.set_num_threads(1)
+    yield
+    th.set_num_threads(threads)
+
+
+def run(controller, returns):
+    return [controller.update(r) for r in returns]
+
+
+def test_paper_rule_follows_eq13_with_clipping():
+    c = BetaController(
+        kp=0.01, kd=0.02, target_return=100.0, beta_init=0.5, beta_min=0.0, beta_max=1.0
+    )
+    betas = run(c, [110.0, 90.0, 95.0, 200.0, -100.0, -50.0])
+    # 110: +kp*10, no derivative on the first update; 90: -kp*10 + kd*20; 95: -kp*5 (return rose);
+    # 200: +1 -> clipped to 1 (not 1.85); -100: -2 + kd*300 -> stays clipped at 1;
+    # -50: -1.5, return rose -> 1 - 1.5 clipped to 0.
+    assert betas == pytest.approx([0.6, 0.9, 0.85, 1.0, 1.0, 0.0])
+    assert c.last_return == -50.0
+    assert c.n_updates == 6
+
+
+def test_paper_rule_sign_beta_grows_above_target():
+    c = BetaController(target_return=-100.0)  # the paper's gains
+    assert c.update(900.0) == pytest.approx(0.4 + 3e-5 * 1000)
+    c = BetaController(target_return=-100.0)
+    assert c.update(-1100.0) == pytest.approx(0.4 - 3e-5 * 1000)
+
+
+def test_zhao_rule_scaled_moving_average_and_episode_length():
+    c = BetaController(
+        kp=0.001,
+        kd=0.002,
+        target_return=100.0,
+        beta_init=0.2,
+        beta_max=0.4,
+        rule="zhao",
+        episode_length=10,
+        ema_coef=0.5,
+        return_scale=100.0,
+    )
+    # Normalised target 1. Each step: 10 * (kp * (ema - 1) + kd * max(0, ema - R)), ema seeded with R1.
+    assert c.update(120.0) == pytest.approx(0.2 + 10 * 0.001 * 0.2)
+    assert c.last_return == pytest.approx(120.0)
+    assert c.update(60.0) == pytest.approx(0.202 + 10 * (0.001 * 0.2 + 0.002 * 0.6))
+    assert c.last_return == pytest.approx(90.0)
+    assert c.update(50.0) == pytest.approx(0.216 + 10 * (0.001 * -0.1 + 0.002 * 0.4))
+    assert c.update(80.0) == pytest.approx(0.223 + 10 * 0.001 * -0.3)
+    assert c.last_return == pytest.approx(75.0)
+
+
+def test_zhao_rule_clips_to_zero_and_beta_max():
+    c = BetaController(
+        kp=1.0,
+        kd=0.0,
+        target_return=0.0,
+        beta_init=0.2,
+        beta_max=0.4,
+        rule="zhao",
+        episode_length=1,
+        ema_coef=0.5,
+    )
+    assert run(c, [10.0, -100.0, -100.0]) == pytest.approx([0.4, 0.4, 0.0])
+
+
+def test_fixed_rule_never_moves():
+    c = BetaController(kp=1.0, kd=1.0, target_return=0.0, beta_init=0.3, rule="fixed")
+    assert run(c, [1e6, -1e6, 5.0]) == [0.3, 0.3, 0.3]
+    assert c.last_return == 5.0
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(rule="official"), "rule"),
+        (dict(beta_min=0.6, beta_max=0.5, beta_init=0.55), "beta_min"),
+        (dict(kp=-1e-5), "kp"),
+        (dict(kd=-1e-5), "kd"),
+        (dict(beta_init=1.5), "beta_init"),
+        (dict(return_scale=0.0), "return_scale"),
+        (dict(ema_coef=0.0), "ema_coef"),
+    ],
+)
+def test_invalid_arguments_name_the_parameter(kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        BetaController(target_return=0.0, **kwargs)
+
+
+def test_state_dict_and_pickle_round_trip():
+    c = BetaController(kp=0.01, kd=0.02, target_return=10.0, rule="zhao", return_scale=5.0)
+    run(c, [3.0, 12.0, 7.0])
+    restored = BetaController(target_return=0.0)
+    restored.load_state_dict(c.state_dict())
+    unpickled = pickle.loads(pickle.dumps(c))
+    for other in (restored, unpickled):
+        assert other.state_dict() == c.state_dict()
+    assert restored.update(4.0) == unpickled.update(4.0) == c.update(4.0)
+    c.reset()
+    assert (c.beta, c.last_return, c.n_updates) == (c.beta_init, None, 0)
+
+
+def make_model(env="Pendulum-v1", **kwargs):
+    controller = BetaController(kp=1e-4, kd=2e-4, target_return=-1000.0)
+    return AdaptiveBCTD3(
+        "MlpPolicy", env, beta_controller=controller, learning_starts=20, **SMALL, **kwargs
+    )
+
+
+def test_learn_with_vector_env_updates_beta_per_finished_episode():
+    vec_env = DummyVecEnv([lambda: Monitor(gym.make("Pendulum-v1", max_episode_steps=25))] * 2)
+    model = make_model(vec_env)
+    model.learn(total_timesteps=100)  # 50 steps per sub-env: 2 episodes each
+    assert model.beta_controller.n_updates == 4
+    # Same returns (Monitor's, in the order episodes finished) through a fresh controller.
+    replay = BetaController(kp=1e-4, kd=2e-4, target_return=-1000.0)
+    betas = run(replay, [info["r"] for info in model.ep_info_buffer])
+    assert model.beta == pytest.approx(betas[-1], abs=1e-6)
+    assert model.beta != 0.4
+    assert model.logger.name_to_value["train/beta"] == pytest.approx(model.beta)
+
+
+def test_on_episode_end_updates_and_logs_beta_and_the_actor_loss_uses_it():
+    model = make_model(
+        env=None,
+        observation_space=gym.spaces.Box(-1, 1, (3,)),
+        action_space=gym.spaces.Box(-2, 2, (1,)),
+    )
+    obs, actions = th.randn(64, 3), th.rand(64, 1) * 2 - 1
+    before = model.actor_loss(obs, actions)
+    beta = model.on_episode_end(0.0)
+    assert beta == pytest.approx(0.4 + 1e-4 * 1000) == model.beta
+    assert model.logger.name_to_value["train/beta"] == beta
+    after = model.actor_loss(obs, actions)
+    th.testing.assert_close(after.loss - before.loss, (beta - 0.4) * before.bc_loss)
+
+
+def test_save_load_restores_controller_and_predictions(tmp_path):
+    model = make_model()
+    model.learn(total_timesteps=250)
+    model.on_episode_end(-10.0)
+    model.save(tmp_path / "ind.zip")
+    loaded = AdaptiveBCTD3.load(tmp_path / "ind.zip")
+    assert loaded.beta_controller.state_dict() == model.beta_controller.state_dict()
+    obs = np.random.default_rng(0).uniform(-1, 1, (16, 3)).astype(np.float32)
+    np.testing.assert_array_equal(loaded.predict(obs)[0], model.predict(obs)[0])
+    assert loaded.on_episode_end(-300.0) == model.on_episode_end(-300.0)
+
+
+def test_requires_a_controller():
+    with pytest.raises(ValueError, match="beta_controller"):
+        AdaptiveBCTD3("MlpPolicy", "Pendulum-v1")
+    model = AdaptiveBCTD3(
+        "MlpPolicy",
+        "Pendulum-v1",
+        beta_controller=dict(target_return=-200.0, rule="fixed"),
+        **SMALL,
+    )
+    assert model.beta_controller.rule == "fixed"

@@ -1,0 +1,109 @@
+"""BCQ: perturbation bound, action selection, policy_value, training paths and persistence."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+
+from c2algos import BCQ, replay_buffer_from_dataset
+
+OBS_SPACE = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
+ACTION_SPACE = gym.spaces.Box(-2.0, 2.0, (2,), np.float32)
+SMALL = dict(policy_kwargs=dict(net_arch=[32, 32], vae_arch=[32, 32]), seed=0)
+
+
+@pytest.fixture(autouse=True)
+def one_torch_thread():
+    # On a small shared CPU, intra-op threads contend and slow small nets down many-fold.
+    threads = th.get_num_threads()
+    th.set_num_threads(1)
+    yield
+    th.set_num_threads(threads)
+
+
+def make_model(**kwargs):
+    return BCQ.from_spaces(OBS_SPACE, ACTION_SPACE, **{**SMALL, **kwargs})
+
+
+def random_data(n=400, seed=0):
+    rng = np.random.default_rng(seed)
+    return dict(
+        observations=rng.uniform(-1, 1, (n, 3)),
+        actions=rng.uniform(-2, 2, (n, 2)),
+        rewards=rng.normal(size=n),
+        next_observations=rng.uniform(-1, 1, (n, 3)),
+        dones=rng.random(n) < 0.05,
+    )
+
+
+def test_perturbation_is_bounded_by_phi():
+    model = make_model(phi=0.05)
+    features, actions = th.rand(256, 3) * 2 - 1, th.rand(256, 2) * 1.8 - 0.9
+    moved = model.actor(features, actions)
+    assert (moved - actions).abs().max() <= 0.05 + 1e-6
+    assert (moved - actions).abs().max() > 0
+
+
+def test_action_is_the_best_of_n_perturbed_vae_samples_and_policy_value_is_its_q1():
+    model = make_model(n_action_samples=7)
+    obs = th.rand(5, 3) * 2 - 1
+    th.manual_seed(1)
+    chosen = model.policy._predict(obs)
+    th.manual_seed(1)
+    values = model.policy_value(obs)
+    th.manual_seed(1)
+    repeated = obs.repeat_interleave(7, dim=0)
+    with th.no_grad():
+        candidates = model.actor(repeated, model.vae.decode(repeated))
+        q = model.critic.q1_forward(repeated, candidates).view(5, 7)
+    assert values.shape == (5,) and not values.requires_grad
+    th.testing.assert_close(values, q.max(dim=1).values)
+    th.testing.assert_close(chosen, candidates.view(5, 7, 2)[th.arange(5), q.argmax(dim=1)])
+
+
+def test_learn_offline_trains_every_network_and_logs():
+    model = make_model()
+    names = ("vae", "actor", "actor_target", "critic", "critic_target")
+
+    def flat(name):
+        return th.cat([p.detach().flatten() for p in getattr(model.policy, name).parameters()])
+
+    before = {name: flat(name) for name in names}
+    model.learn_offline(random_data(), gradient_steps=20, batch_size=32, chunk_size=20)
+    for name in names:
+        assert not th.equal(flat(name), before[name]), name
+    assert model._n_updates == 20 and model.num_timesteps == 20
+    model.replay_buffer = replay_buffer_from_dataset(random_data(), OBS_SPACE, ACTION_SPACE)
+    model.train(gradient_steps=2, batch_size=32)  # the co-design loop's path; logs before any dump
+    assert {
+        "train/vae_loss",
+        "train/critic_loss",
+        "train/actor_loss",
+    } <= model.logger.name_to_value.keys()
+
+
+def test_online_learn():
+    model = BCQ("MlpPolicy", "Pendulum-v1", learning_starts=50, **SMALL)
+    model.learn(total_timesteps=120)
+    assert model._n_updates == 70
+    assert model.predict(np.zeros(3, np.float32))[0].shape == (1,)
+
+
+def test_save_load_round_trip(tmp_path):
+    model = make_model(phi=0.1, lmbda=0.6, n_action_samples=4, kl_weight=0.3)
+    model.learn_offline(random_data(), gradient_steps=10, batch_size=32)
+    model.save(tmp_path / "bcq.zip")
+    loaded = BCQ.load(tmp_path / "bcq.zip")
+    assert (loaded.phi, loaded.lmbda, loaded.n_action_samples, loaded.kl_weight) == (
+        0.1,
+        0.6,
+        4,
+        0.3,
+    )
+    assert loaded.policy.max_perturbation == 0.1 and loaded.policy.n_action_samples == 4
+    obs = np.random.default_rng(0).uniform(-1, 1, (8, 3)).astype(np.float32)
+    th.manual_seed(0)
+    expected = model.predict(obs)[0]
+    th.manual_seed(0)
+    np.testing.assert_array_equal(loaded.predict(obs)[0], expected)
+    loaded.learn_offline(random_data(), gradient_steps=5, batch_size=32)  # optimisers restored
