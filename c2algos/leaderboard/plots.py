@@ -32,8 +32,9 @@ from c2algos.leaderboard.report import EnvReport, Report, RunRecord
 
 QUADRUPED = "C2Quadruped-v0"
 ABLATION_GROUPS: dict[str, tuple[str, ...]] = {
-    # population network trained by TD3BC (c2) vs BCQ vs plain TD3
-    "population": ("c2", "c2_pop_bcq", "c2_pop_td3"),
+    # population network trained by TD3BC vs BCQ vs plain TD3; as in the paper the individual
+    # is a TD3 that is not initialised from the population, so TD3BC's entry is c2_no_copy
+    "population": ("c2_no_copy", "c2_pop_bcq", "c2_pop_td3"),
     # individual network initialisation: none, copy, copy + fixed BC term, adaptive BC (c2)
     "initialisation": ("c2_no_copy", "c2_direct_copy", "c2_fixed_bc", "c2"),
     # single network vs dual network (c2)
@@ -56,7 +57,7 @@ def make_plots(report: Report, out_dir: Path, gait_episodes: int = 1) -> dict[st
         ]
         for group, members in ABLATION_GROUPS.items():
             present = [m for m in members if m in env.methods]
-            if "c2" in present and len(present) > 1:
+            if len(present) > 1:
                 paths.append(
                     plot_ablation(
                         env, runs, present, group, out_dir / f"ablation_{group}_{env_id}.png"
