@@ -37,7 +37,9 @@ def time_split(env_id: str, profile: str) -> list[dict]:
     return [json.loads(line) for line in lines]
 
 
-def update_throughput(env_id: str, updates: int, net: list[int], repeats: int = 3) -> tuple[float, float]:
+def update_throughput(
+    env_id: str, updates: int, net: list[int], repeats: int = 3
+) -> tuple[float, float]:
     """Gradient steps/s of the trainer's update phase and of two plain SB3 TD3 models."""
     overrides = {
         "net_arch": net,
@@ -56,8 +58,14 @@ def update_throughput(env_id: str, updates: int, net: list[int], repeats: int = 
         trainer.end_episode(0.0)
     ours = 2 * updates * repeats / (time.perf_counter() - start)
 
-    kwargs = dict(buffer_size=1, learning_starts=0, batch_size=256, policy_delay=2,
-                  policy_kwargs={"net_arch": net}, device="cpu")
+    kwargs = dict(
+        buffer_size=1,
+        learning_starts=0,
+        batch_size=256,
+        policy_delay=2,
+        policy_kwargs={"net_arch": net},
+        device="cpu",
+    )
     stock = [TD3("MlpPolicy", env, **kwargs) for _ in range(2)]
     from stable_baselines3.common.logger import configure
 
@@ -74,15 +82,21 @@ def update_throughput(env_id: str, updates: int, net: list[int], repeats: int = 
     return ours, reference
 
 
-def surrogate_throughput(env_id: str, net: list[int], n_states: int = 256, n_designs: int = 512) -> float:
-    config = resolve_config(env_id, "c2", "smoke", seed=0, device="cpu", overrides={"net_arch": net})
+def surrogate_throughput(
+    env_id: str, net: list[int], n_states: int = 256, n_designs: int = 512
+) -> float:
+    config = resolve_config(
+        env_id, "c2", "smoke", seed=0, device="cpu", overrides={"net_arch": net}
+    )
     env = gym.make(env_id, max_episode_steps=100)
     trainer = ConcurrentTrainer(env, get_method("c2"), config, "cpu")
     trainer.add_chunk(trainer.rollout(seed=0))
     states = np.repeat(trainer.d_init.sample(1, np.random.default_rng(0)), n_states, axis=0)
     surrogate = QSurrogate(trainer.population, states, trainer.morph_slice)
     space = env.unwrapped.morph_space
-    designs = np.random.default_rng(0).uniform(space.low, space.high, size=(n_designs, space.shape[0]))
+    designs = np.random.default_rng(0).uniform(
+        space.low, space.high, size=(n_designs, space.shape[0])
+    )
     surrogate(designs[:8])
     start = time.perf_counter()
     surrogate(designs)
@@ -92,7 +106,9 @@ def surrogate_throughput(env_id: str, net: list[int], n_states: int = 256, n_des
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--env", default="C2HalfCheetah-v0")
     parser.add_argument("--profile", default="smoke")
     parser.add_argument("--updates", type=int, default=500)
@@ -101,9 +117,17 @@ def main() -> None:
     print(f"torch threads: {th.get_num_threads()}")
 
     print(f"\n1. time per design iteration ({args.profile} profile, {args.env}), seconds")
-    parts = ["env_steps", "individual_updates", "population_updates", "surrogate_and_search",
-             "checkpointing", "evaluation"]
-    print(f"{'iter':>4} {'source':>10} " + " ".join(f"{p[:12]:>12}" for p in parts) + f" {'wall':>8}")
+    parts = [
+        "env_steps",
+        "individual_updates",
+        "population_updates",
+        "surrogate_and_search",
+        "checkpointing",
+        "evaluation",
+    ]
+    print(
+        f"{'iter':>4} {'source':>10} " + " ".join(f"{p[:12]:>12}" for p in parts) + f" {'wall':>8}"
+    )
     for rec in time_split(args.env, args.profile):
         cells = " ".join(f"{rec['timing_s'][p]:12.3f}" for p in parts)
         print(f"{rec['iteration']:>4} {rec['source']:>10} {cells} {rec['wall_time_s']:8.2f}")

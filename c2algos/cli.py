@@ -65,7 +65,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     try:  # every input error surfaces here, before any training
         overrides = dict(parse_override(item) for item in args.override)
         get_method(args.method)
-        config = resolve_config(args.env, args.method, args.profile, args.seed, args.device, overrides)
+        config = resolve_config(
+            args.env, args.method, args.profile, args.seed, args.device, overrides
+        )
         run = CoDesignRun(config, args.out, resume=args.resume, progress=not args.no_progress)
     except (ValueError, FileExistsError) as err:
         print(f"c2: error: {err}", file=sys.stderr)
@@ -76,7 +78,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
     for name, value in best["morph"].items():
         print(f"  {name:<20} {value:.4f}")
     print(f"files in {args.out}:")
-    for name in ("designs.jsonl", "eval_return.png", summary["best_design_file"], "best_individual.zip", "study.db"):
+    for name in (
+        "designs.jsonl",
+        "eval_return.png",
+        summary["best_design_file"],
+        "best_individual.zip",
+        "study.db",
+    ):
         print(f"  {args.out / name}")
     return 0
 

@@ -152,6 +152,4 @@ class MorphologyMixin:
         try:
             return float(value)
         except (TypeError, ValueError):
-            raise ValueError(
-                f"morphology parameter {name!r} = {value!r} is not a number"
-            ) from None
+            raise ValueError(f"morphology parameter {name!r} = {value!r} is not a number") from None

@@ -14,8 +14,8 @@ from gymnasium import spaces
 
 import c2envs  # noqa: F401
 from c2algos import TD3BC
-from c2algos.codesign import CoDesignRun, QSurrogate, get_method, resolve_config, run_codesign
 from c2algos.cli import main as c2_main
+from c2algos.codesign import CoDesignRun, QSurrogate, get_method, resolve_config, run_codesign
 
 # A few hundred env steps and gradient steps per run: checks the pipeline, not learning.
 TINY = {
@@ -56,15 +56,25 @@ def check_run_directory(run_dir, config):
         vec = np.array([d["morph"][n] for n in names])
         assert np.all(vec >= space.low) and np.all(vec <= space.high)
         assert np.isfinite(d["eval_return"]) and d["wall_time_s"] > 0
-        assert set(d["timing_s"]) >= {"env_steps", "individual_updates", "population_updates",
-                                      "surrogate_and_search", "checkpointing"}
+        assert set(d["timing_s"]) >= {
+            "env_steps",
+            "individual_updates",
+            "population_updates",
+            "surrogate_and_search",
+            "checkpointing",
+        }
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["status"] == "complete"
     assert summary["best"]["eval_return"] == max(d["eval_return"] for d in designs)
     saved = json.loads((run_dir / "config.json").read_text())
     assert saved == config.to_dict()
-    for name in ("eval_return.png", "best_individual.zip", "episodes.csv",
-                 summary["best_design_file"], "checkpoints/state.pt"):
+    for name in (
+        "eval_return.png",
+        "best_individual.zip",
+        "episodes.csv",
+        summary["best_design_file"],
+        "checkpoints/state.pt",
+    ):
         assert (run_dir / name).stat().st_size > 0, name
     # Optuna-driven methods keep their studies in the run's sqlite storage.
     assert (run_dir / "study.db").exists() == (get_method(config.method).search == "bo")
@@ -91,7 +101,11 @@ def test_c2_runs_end_to_end_on_each_env(tmp_path, env_id):
 
 @pytest.mark.parametrize(
     ("method", "source", "individual"),
-    [("coadapt_tb", "optimized", "TD3"), ("coadapt_sp", "optimized", "SAC"), ("random", "random", "AdaptiveBCTD3")],
+    [
+        ("coadapt_tb", "optimized", "TD3"),
+        ("coadapt_sp", "optimized", "SAC"),
+        ("random", "random", "AdaptiveBCTD3"),
+    ],
 )
 def test_baselines_run_end_to_end(tmp_path, method, source, individual):
     # Coadapt collects 3 warm-up episodes per design without training: give it more.
@@ -102,13 +116,17 @@ def test_baselines_run_end_to_end(tmp_path, method, source, individual):
 
 
 @pytest.mark.parametrize(
-    "method", ["c2_pop_bcq", "c2_pop_td3", "c2_no_copy", "c2_direct_copy", "c2_fixed_bc", "c2_single"]
+    "method",
+    ["c2_pop_bcq", "c2_pop_td3", "c2_no_copy", "c2_direct_copy", "c2_fixed_bc", "c2_single"],
 )
 def test_ablations_run_end_to_end(tmp_path, method):
     config = tiny_config(method=method, design_iterations=2)
     designs, _ = check_run_directory_after(tmp_path, config)
     assert designs[1]["source"] == "optimized"
-    betas = {row.split(",")[-1] for row in (tmp_path / "run" / "episodes.csv").read_text().splitlines()[1:]}
+    betas = {
+        row.split(",")[-1]
+        for row in (tmp_path / "run" / "episodes.csv").read_text().splitlines()[1:]
+    }
     if method == "c2_fixed_bc":
         assert betas == {"0.4"}  # the "Fixed Term" ablation never moves beta
 
@@ -118,12 +136,32 @@ def test_same_seed_same_designs_and_resume_after_kill(tmp_path):
     run_codesign(config, tmp_path / "a", progress=False)
     reference = read_designs(tmp_path / "a")
 
-    overrides = [f"--override={k}={json.dumps(v)}" for k, v in TINY.items() if k != "design_iterations"]
-    args = ["run", "--env", config.env_id, "--method", "c2", "--profile", "smoke", "--seed", "3",
-            "--device", "cpu", "--out", str(tmp_path / "b"), "--no-progress",
-            "--override=design_iterations=4", *overrides]
-    proc = subprocess.Popen([sys.executable, "-m", "c2algos.cli", *args],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    overrides = [
+        f"--override={k}={json.dumps(v)}" for k, v in TINY.items() if k != "design_iterations"
+    ]
+    args = [
+        "run",
+        "--env",
+        config.env_id,
+        "--method",
+        "c2",
+        "--profile",
+        "smoke",
+        "--seed",
+        "3",
+        "--device",
+        "cpu",
+        "--out",
+        str(tmp_path / "b"),
+        "--no-progress",
+        "--override=design_iterations=4",
+        *overrides,
+    ]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "c2algos.cli", *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     episodes = tmp_path / "b" / "episodes.csv"
     deadline = time.time() + 240
     # Kill in the middle of the second design's training (episode rows 1..2 are design 0).
@@ -186,8 +224,14 @@ def test_surrogate_ranks_the_better_design_first():
         "dones": np.zeros(n),
     }
     obs_space = spaces.Box(np.array([-1, -1, 0.5]), np.array([1, 1, 1.5]), dtype=np.float64)
-    model = TD3BC.from_spaces(obs_space, spaces.Box(-1, 1, (1,)), gamma=0.9, seed=0,
-                              policy_kwargs={"net_arch": [64, 64]}, device="cpu")
+    model = TD3BC.from_spaces(
+        obs_space,
+        spaces.Box(-1, 1, (1,)),
+        gamma=0.9,
+        seed=0,
+        policy_kwargs={"net_arch": [64, 64]},
+        device="cpu",
+    )
     model.learn_offline(data, gradient_steps=1500, batch_size=128)
     surrogate = QSurrogate(model, data["observations"][:64], slice(2, 3))
     scores = surrogate(np.array([[0.6], [1.4]]))

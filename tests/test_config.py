@@ -14,8 +14,16 @@ def test_shipped_profiles_resolve_and_validate():
     # The paper's appendix table and the official initial designs.
     assert (paper.batch_size, paper.learning_rate, paper.tau) == (256, 3e-4, 0.005)
     assert (paper.target_policy_noise, paper.target_noise_clip, paper.alpha) == (0.2, 0.5, 0.4)
-    assert (paper.pop_buffer_size, paper.ind_buffer_size, paper.init_buffer_size) == (10**7, 10**6, 10**6)
-    assert (paper.search_random_steps, paper.search_bo_steps, paper.episode_length) == (30, 30, 1000)
+    assert (paper.pop_buffer_size, paper.ind_buffer_size, paper.init_buffer_size) == (
+        10**7,
+        10**6,
+        10**6,
+    )
+    assert (paper.search_random_steps, paper.search_bo_steps, paper.episode_length) == (
+        30,
+        30,
+        1000,
+    )
     assert (paper.beta_kp, paper.beta_kd) == (3e-5, 8e-5)
     assert paper.initial_designs["C2HalfCheetah-v0"][1] == [1.0, 0.5, 1.0, 0.5, 1.0, 0.5]
     assert json.loads(json.dumps(paper.to_dict()))["profile"] == "paper"

@@ -30,8 +30,16 @@ def test_optuna_search_in_bounds_and_beats_random(tmp_path, sampler):
         return peak(x)
 
     result = optuna_search(
-        objective, [f"p{i}" for i in range(4)], LOW, HIGH, sampler=sampler, seed=0,
-        n_random=10, n_guided=15, storage=storage, study_name="s",
+        objective,
+        [f"p{i}" for i in range(4)],
+        LOW,
+        HIGH,
+        sampler=sampler,
+        seed=0,
+        n_random=10,
+        n_guided=15,
+        storage=storage,
+        study_name="s",
     )
     assert calls[0] == 10  # the random exploration steps are scored as one batch
     assert len(result.designs) == 25
@@ -48,7 +56,9 @@ def test_optuna_search_in_bounds_and_beats_random(tmp_path, sampler):
 
 def test_optuna_search_is_deterministic_and_replaces_a_stale_study(tmp_path):
     storage = f"sqlite:///{tmp_path / 'study.db'}"
-    kwargs = dict(sampler="gp-ucb", seed=3, n_random=5, n_guided=3, storage=storage, study_name="it")
+    kwargs = dict(
+        sampler="gp-ucb", seed=3, n_random=5, n_guided=3, storage=storage, study_name="it"
+    )
     names = [f"p{i}" for i in range(4)]
     first = optuna_search(peak, names, LOW, HIGH, **kwargs)
     second = optuna_search(peak, names, LOW, HIGH, **kwargs)  # same name: replaced, not appended
@@ -74,5 +84,15 @@ def test_pso_finds_the_optimum_within_bounds():
 
 def test_unknown_sampler_is_rejected(tmp_path):
     with pytest.raises(ValueError, match="unknown sampler"):
-        optuna_search(peak, ["a"] * 4, LOW, HIGH, sampler="bogus", seed=0, n_random=2,
-                      n_guided=0, storage=f"sqlite:///{tmp_path / 's.db'}", study_name="x")
+        optuna_search(
+            peak,
+            ["a"] * 4,
+            LOW,
+            HIGH,
+            sampler="bogus",
+            seed=0,
+            n_random=2,
+            n_guided=0,
+            storage=f"sqlite:///{tmp_path / 's.db'}",
+            study_name="x",
+        )

@@ -105,7 +105,9 @@ class StateBuffer:
 
     def add(self, obs: np.ndarray) -> None:
         if not self.full and self.pos == len(self._data) and len(self._data) < self.capacity:
-            grown = np.zeros((min(self.capacity, 2 * len(self._data)), self._data.shape[1]), np.float32)
+            grown = np.zeros(
+                (min(self.capacity, 2 * len(self._data)), self._data.shape[1]), np.float32
+            )
             grown[: self.pos] = self._data[: self.pos]
             self._data = grown
         self._data[self.pos] = obs
@@ -129,7 +131,9 @@ class MixedSampler:
     Stands in for an algorithm's ``replay_buffer``: SB3's ``train()`` only calls ``sample``.
     """
 
-    def __init__(self, primary: ReplayBuffer, secondary: ReplayBuffer, secondary_share: float) -> None:
+    def __init__(
+        self, primary: ReplayBuffer, secondary: ReplayBuffer, secondary_share: float
+    ) -> None:
         self.primary, self.secondary, self.secondary_share = primary, secondary, secondary_share
 
     def size(self) -> int:

@@ -112,7 +112,12 @@ class RunConfig:
         )
         for key in positive_ints:
             _check_int(key, getattr(self, key), low=1)
-        for key in ("n_initial_designs", "ind_updates_per_episode", "pop_updates_per_episode", "search_bo_steps"):
+        for key in (
+            "n_initial_designs",
+            "ind_updates_per_episode",
+            "pop_updates_per_episode",
+            "search_bo_steps",
+        ):
             _check_int(key, getattr(self, key), low=0)
         _check_int("seed", self.seed, low=0)
         if self.n_initial_designs > self.design_iterations:
@@ -143,7 +148,9 @@ class RunConfig:
         _check_float("beta_max", self.beta_max, self.beta_min, float("inf"))
         _check_float("beta_init", self.beta_init, self.beta_min, self.beta_max)
         if not self.net_arch or not all(isinstance(n, int) and n > 0 for n in self.net_arch):
-            raise ValueError(f"net_arch = {self.net_arch!r} must be a non-empty list of positive ints")
+            raise ValueError(
+                f"net_arch = {self.net_arch!r} must be a non-empty list of positive ints"
+            )
         if self.search_sampler not in SAMPLERS:
             raise ValueError(f"search_sampler = {self.search_sampler!r} must be one of {SAMPLERS}")
         if self.device not in ("auto", "cpu", "cuda") and not self.device.startswith("cuda:"):
@@ -155,9 +162,7 @@ def _check_int(key: str, value: Any, low: int) -> None:
         raise ValueError(f"{key} = {value!r} must be an integer >= {low}")
 
 
-def _check_float(
-    key: str, value: Any, low: float, high: float, open_low: bool = False
-) -> None:
+def _check_float(key: str, value: Any, low: float, high: float, open_low: bool = False) -> None:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ValueError(f"{key} = {value!r} must be a number in [{low}, {high}]")
     if value < low or value > high or (open_low and value == low):
@@ -206,7 +211,9 @@ def resolve_config(
     unknown = sorted(set(values) - known)
     if unknown:
         raise ValueError(f"unknown config key(s) {unknown}; known keys: {sorted(known)}")
-    config = RunConfig(env_id=env_id, method=method, seed=seed, profile=name, device=device, **values)
+    config = RunConfig(
+        env_id=env_id, method=method, seed=seed, profile=name, device=device, **values
+    )
     config.validate()
     return config
 

@@ -138,7 +138,9 @@ class CoDesignRun:
                     f"{self.dir.root} already holds a run; pass --resume to continue it "
                     "or choose another --out"
                 )
-            differing = sorted(k for k in set(mine) | set(theirs) if k != "device" and mine.get(k) != theirs.get(k))
+            differing = sorted(
+                k for k in set(mine) | set(theirs) if k != "device" and mine.get(k) != theirs.get(k)
+            )
             if differing:
                 raise ValueError(
                     f"{self.dir.root} holds another run's config (differs in {differing}); "
@@ -154,7 +156,9 @@ class CoDesignRun:
         self.trainer.load_state_dict(checkpoint["trainer"])
         p = self.progress
         for it, chunk in self.dir.load_chunks(p.iteration, p.episode):
-            self.trainer.add_chunk(chunk, current_design=(it == p.iteration and p.design is not None))
+            self.trainer.add_chunk(
+                chunk, current_design=(it == p.iteration and p.design is not None)
+            )
         if p.design is not None:
             self.env.unwrapped.set_morph(p.design["morph"])
         self.dir.truncate_tables(p.design_rows, p.episode_rows)
@@ -175,7 +179,9 @@ class CoDesignRun:
     # ------------------------------------------------------------------ design choice
     def episodes_for(self, iteration: int) -> int:
         cfg = self.config
-        return cfg.initial_episodes if iteration < cfg.n_initial_designs else cfg.episodes_per_design
+        return (
+            cfg.initial_episodes if iteration < cfg.n_initial_designs else cfg.episodes_per_design
+        )
 
     def _uniform(self, rng: np.random.Generator) -> np.ndarray:
         return rng.uniform(self.space.low, self.space.high)
@@ -272,7 +278,10 @@ class CoDesignRun:
             self._checkpoint()
             bar.update(1)
         start = time.perf_counter()
-        seeds = [derive_seed(cfg.seed, p.iteration, _EVAL_SEED_OFFSET + k) for k in range(cfg.eval_episodes)]
+        seeds = [
+            derive_seed(cfg.seed, p.iteration, _EVAL_SEED_OFFSET + k)
+            for k in range(cfg.eval_episodes)
+        ]
         returns = trainer.evaluate(seeds)
         eval_s = time.perf_counter() - start
         record = {
@@ -317,7 +326,11 @@ class CoDesignRun:
         self.env.unwrapped.set_morph(best["morph"])
         suffix = getattr(self.env.unwrapped, "design_file_suffix", ".xml")
         exported = self.env.unwrapped.export_design(self.dir.root / f"best_design{suffix}")
-        plot_designs(self.dir.read_designs(), self.dir.plot, title=f"{self.config.method} on {self.config.env_id}")
+        plot_designs(
+            self.dir.read_designs(),
+            self.dir.plot,
+            title=f"{self.config.method} on {self.config.env_id}",
+        )
         summary = {
             "status": "complete",
             "env_id": self.config.env_id,
@@ -336,6 +349,8 @@ class CoDesignRun:
         return summary
 
 
-def run_codesign(config: RunConfig, out_dir: Path | str, resume: bool = False, progress: bool = True) -> dict[str, Any]:
+def run_codesign(
+    config: RunConfig, out_dir: Path | str, resume: bool = False, progress: bool = True
+) -> dict[str, Any]:
     """Run a co-design experiment to completion; see :class:`CoDesignRun`."""
     return CoDesignRun(config, out_dir, resume=resume, progress=progress).run()

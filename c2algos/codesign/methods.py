@@ -86,7 +86,9 @@ def _beta_controller(config: RunConfig, rule: str) -> BetaController:
 
 def _bc_td3(env, config, device, rule):
     controller = _beta_controller(config, rule)
-    return AdaptiveBCTD3("MlpPolicy", env, beta_controller=controller, **_td3_kwargs(config, device))
+    return AdaptiveBCTD3(
+        "MlpPolicy", env, beta_controller=controller, **_td3_kwargs(config, device)
+    )
 
 
 def _td3bc(env, config, device):
@@ -172,16 +174,66 @@ def get_method(name: str) -> MethodSpec:
 
 _COADAPT = dict(ind_pop_mix=0.1, pop_warmup_episodes=3)
 for _spec in (
-    MethodSpec("c2", "C2: adaptive-BC TD3 individual, TD3+BC population, GP-UCB", "adaptive_bc", "td3bc", "bo"),
-    MethodSpec("coadapt_sp", "Coadapt: SAC networks, PSO over the Q-surrogate", "sac", "sac", "pso", **_COADAPT),
+    MethodSpec(
+        "c2",
+        "C2: adaptive-BC TD3 individual, TD3+BC population, GP-UCB",
+        "adaptive_bc",
+        "td3bc",
+        "bo",
+    ),
+    MethodSpec(
+        "coadapt_sp",
+        "Coadapt: SAC networks, PSO over the Q-surrogate",
+        "sac",
+        "sac",
+        "pso",
+        **_COADAPT,
+    ),
     MethodSpec("coadapt_tp", "Coadapt with TD3 networks and PSO", "td3", "td3", "pso", **_COADAPT),
-    MethodSpec("coadapt_tb", "Coadapt with TD3 networks and Bayesian optimisation", "td3", "td3", "bo", **_COADAPT),
+    MethodSpec(
+        "coadapt_tb",
+        "Coadapt with TD3 networks and Bayesian optimisation",
+        "td3",
+        "td3",
+        "bo",
+        **_COADAPT,
+    ),
     MethodSpec("random", "C2 networks, uniformly random designs", "adaptive_bc", "td3bc", "random"),
-    MethodSpec("c2_pop_bcq", "ablation: population trained by BCQ", "td3", "bcq", "bo", copy_population=False),
-    MethodSpec("c2_pop_td3", "ablation: population trained by offline TD3", "td3", "td3", "bo", copy_population=False),
-    MethodSpec("c2_no_copy", "ablation: individual starts from random weights", "td3", "td3bc", "bo", copy_population=False),
+    MethodSpec(
+        "c2_pop_bcq",
+        "ablation: population trained by BCQ",
+        "td3",
+        "bcq",
+        "bo",
+        copy_population=False,
+    ),
+    MethodSpec(
+        "c2_pop_td3",
+        "ablation: population trained by offline TD3",
+        "td3",
+        "td3",
+        "bo",
+        copy_population=False,
+    ),
+    MethodSpec(
+        "c2_no_copy",
+        "ablation: individual starts from random weights",
+        "td3",
+        "td3bc",
+        "bo",
+        copy_population=False,
+    ),
     MethodSpec("c2_direct_copy", "ablation: population copied, no BC term", "td3", "td3bc", "bo"),
-    MethodSpec("c2_fixed_bc", "ablation: population copied, fixed BC weight", "fixed_bc", "td3bc", "bo"),
-    MethodSpec("c2_single", "ablation: one TD3 network on D_pop for control and surrogate", "td3", None, "bo", copy_population=False),
+    MethodSpec(
+        "c2_fixed_bc", "ablation: population copied, fixed BC weight", "fixed_bc", "td3bc", "bo"
+    ),
+    MethodSpec(
+        "c2_single",
+        "ablation: one TD3 network on D_pop for control and surrogate",
+        "td3",
+        None,
+        "bo",
+        copy_population=False,
+    ),
 ):
     register_method(_spec)

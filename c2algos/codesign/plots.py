@@ -20,13 +20,21 @@ def plot_designs(records: list[dict[str, Any]], path: Path, title: str = "") -> 
     for source, marker in _MARKERS.items():
         pts = [(r["iteration"], r["eval_return"]) for r in records if r["source"] == source]
         if pts:
-            ax.scatter(*zip(*pts, strict=True), marker=marker, color="tab:blue", zorder=3, label=source)
+            ax.scatter(
+                *zip(*pts, strict=True), marker=marker, color="tab:blue", zorder=3, label=source
+            )
     ax.set_xlabel("design iteration")
     ax.set_ylabel("evaluation return")
     surrogate = [(r["iteration"], r["surrogate"]) for r in records if r["surrogate"] is not None]
     if surrogate:
         ax2 = ax.twinx()
-        ax2.plot(*zip(*surrogate, strict=True), color="tab:orange", ls="--", marker=".", label="surrogate Q")
+        ax2.plot(
+            *zip(*surrogate, strict=True),
+            color="tab:orange",
+            ls="--",
+            marker=".",
+            label="surrogate Q",
+        )
         ax2.set_ylabel("surrogate (population Q)", color="tab:orange")
     ax.legend(loc="lower right", fontsize=8)
     ax.set_title(title)

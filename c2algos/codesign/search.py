@@ -62,15 +62,15 @@ def ucb_candidates_func(kappa: float) -> Callable:
         fit_gpytorch_mll(ExactMarginalLogLikelihood(model.likelihood, model))
         # botorch's UCB is mean + sqrt(beta) * std.
         acqf = UpperConfidenceBound(model, beta=kappa**2)
-        candidate, _ = optimize_acqf(
-            acqf, bounds=bounds, q=1, num_restarts=8, raw_samples=256
-        )
+        candidate, _ = optimize_acqf(acqf, bounds=bounds, q=1, num_restarts=8, raw_samples=256)
         return candidate.detach().to(torch.float64)
 
     return candidates
 
 
-def make_sampler(name: str, seed: int, n_random: int, kappa: float = 2.576) -> optuna.samplers.BaseSampler:
+def make_sampler(
+    name: str, seed: int, n_random: int, kappa: float = 2.576
+) -> optuna.samplers.BaseSampler:
     """Build the sampler called ``name`` (see the module table)."""
     if name == "gp-ucb":
         from optuna_integration import BoTorchSampler
@@ -90,7 +90,9 @@ def make_sampler(name: str, seed: int, n_random: int, kappa: float = 2.576) -> o
         return optuna.samplers.CmaEsSampler(n_startup_trials=n_random, seed=seed)
     if name == "random":
         return optuna.samplers.RandomSampler(seed=seed)
-    raise ValueError(f"unknown sampler {name!r}; choose one of gp-ucb, gp-logei, tpe, cmaes, random")
+    raise ValueError(
+        f"unknown sampler {name!r}; choose one of gp-ucb, gp-logei, tpe, cmaes, random"
+    )
 
 
 def optuna_search(

@@ -20,7 +20,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import torch as th
 from stable_baselines3 import SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.logger import Logger, configure
@@ -153,7 +152,9 @@ class ConcurrentTrainer:
         ret, length = 0.0, 0
         while True:
             scaled = self._action(model, obs, explore)
-            next_obs, reward, terminated, truncated, info = self.env.step(policy.unscale_action(scaled))
+            next_obs, reward, terminated, truncated, info = self.env.step(
+                policy.unscale_action(scaled)
+            )
             ret += float(reward)
             length += 1
             if "physics_error" not in info:
@@ -191,13 +192,21 @@ class ConcurrentTrainer:
         if hasattr(self.individual, "on_episode_end"):
             self.individual.on_episode_end(episode_return)
         batch = self.config.batch_size
-        if self.population is not None and self.d_pop.size() >= batch and self.config.pop_updates_per_episode:
+        if (
+            self.population is not None
+            and self.d_pop.size() >= batch
+            and self.config.pop_updates_per_episode
+        ):
             start = time.perf_counter()
-            self.population.train(gradient_steps=self.config.pop_updates_per_episode, batch_size=batch)
+            self.population.train(
+                gradient_steps=self.config.pop_updates_per_episode, batch_size=batch
+            )
             self.timing["pop_update_s"] += time.perf_counter() - start
         if self.d_ind.size() >= batch and self.config.ind_updates_per_episode:
             start = time.perf_counter()
-            self.individual.train(gradient_steps=self.config.ind_updates_per_episode, batch_size=batch)
+            self.individual.train(
+                gradient_steps=self.config.ind_updates_per_episode, batch_size=batch
+            )
             self.timing["ind_update_s"] += time.perf_counter() - start
 
     def train_episode(self, seed: int, collector: str = "individual", update: bool = True) -> Chunk:
