@@ -5,8 +5,8 @@ Actor loss, in the paper's convention::
     J(phi) = -Q(s, pi(s)) / mean|Q| + alpha * mean((pi(s) - a)^2),      alpha = 0.4
 
 Fujimoto's reference writes ``-(2.5 / mean|Q|) * Q + MSE``: the same objective multiplied by
-2.5 = 1 / 0.4, hence the same minimiser (with Adam, whose steps are invariant to a constant loss
-scale, practically the same training). ``alpha`` here is the paper's: 0.4 is Fujimoto's 2.5.
+2.5 = 1 / 0.4, hence the same minimiser (and, as Adam's steps are nearly invariant to a constant
+loss scale, practically the same training). ``alpha`` here is the paper's: 0.4 is Fujimoto's 2.5.
 
 The MSE averages over batch and action dimensions and is computed on actions in SB3's scaled
 ``[-1, 1]`` space (what the tanh actor outputs and the replay buffer stores). ``mean|Q|`` is a
