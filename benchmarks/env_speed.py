@@ -82,7 +82,8 @@ def design_reset_time(env_id: str, resets: int, seed: int) -> float:
     return float(np.median(times))
 
 
-def main(argv: list[str] | None = None) -> None:
+def main(argv: list[str] | None = None) -> list[dict]:
+    """Print the table; return its rows for ``run_all.py``."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     # Many short repeats: on a shared machine the best short block is the least disturbed.
     parser.add_argument("--steps", type=int, default=1000, help="steps per timing repeat")
@@ -94,12 +95,33 @@ def main(argv: list[str] | None = None) -> None:
     header = f"{'env':<20} {'step us':>9} {'stock us':>9} {'ratio':>7} {'design reset ms':>16}"
     print(header)
     print("-" * len(header))
+    rows = []
     for env_id, stock_id in ENVS:
         c2, stock = step_times(env_id, stock_id, args.steps, args.repeats, args.seed)
         reset = design_reset_time(env_id, args.resets, args.seed)
         stock_txt = f"{stock * 1e6:9.1f}" if stock else f"{'-':>9}"
         ratio_txt = f"{c2 / stock:6.3f}x" if stock else f"{'-':>7}"
         print(f"{env_id:<20} {c2 * 1e6:9.1f} {stock_txt} {ratio_txt} {reset * 1e3:16.2f}")
+        reset_target = 15.0 if stock_id is None else 5.0
+        rows.append(
+            {
+                "benchmark": f"{env_id} step time (us), vs {stock_id or '-'}",
+                "ours": c2 * 1e6,
+                "stock": stock and stock * 1e6,
+                "ratio": stock and c2 / stock,
+                "target": "ratio <= 1.10",
+            }
+        )
+        rows.append(
+            {
+                "benchmark": f"{env_id} reset with new design (ms)",
+                "ours": reset * 1e3,
+                "stock": None,
+                "ratio": None,
+                "target": f"<= {reset_target:g} ms",
+            }
+        )
+    return rows
 
 
 if __name__ == "__main__":

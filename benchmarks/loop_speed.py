@@ -105,7 +105,8 @@ def surrogate_throughput(
     return n_states * n_designs / elapsed
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> list[dict]:
+    """Print the tables; return the summary rows for ``run_all.py``."""
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -113,7 +114,7 @@ def main() -> None:
     parser.add_argument("--profile", default="smoke")
     parser.add_argument("--updates", type=int, default=500)
     parser.add_argument("--net", type=int, nargs="+", default=[256, 256])
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     print(f"torch threads: {th.get_num_threads()}")
 
     print(f"\n1. time per design iteration ({args.profile} profile, {args.env}), seconds")
@@ -137,11 +138,30 @@ def main() -> None:
     print(f"   concurrent trainer (TD3BC + AdaptiveBCTD3): {ours:8.1f}")
     print(f"   two SB3 TD3 back to back:                   {ref:8.1f}")
     print(f"   ratio: {ours / ref:.3f} (target >= 0.95)")
+    rows = [
+        {
+            "benchmark": f"trainer updates/s vs 2x SB3 TD3, net {args.net}",
+            "ours": ours,
+            "stock": ref,
+            "ratio": ours / ref,
+            "target": "ratio >= 0.95",
+        }
+    ]
 
     print("\n3. Q-surrogate throughput ((state, design) evaluations/s, 256 states x 512 designs)")
     for net in (args.net, [200, 200, 200, 200], [64, 64]):
         rate = surrogate_throughput(args.env, net)
         print(f"   net {str(net):<22} {rate:12.3g}/s {'(target >= 1e6/s)' if rate < 1e6 else 'ok'}")
+        rows.append(
+            {
+                "benchmark": f"surrogate evals/s, net {net}",
+                "ours": rate,
+                "stock": None,
+                "ratio": None,
+                "target": ">= 1e6/s",
+            }
+        )
+    return rows
 
 
 if __name__ == "__main__":

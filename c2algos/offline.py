@@ -200,7 +200,8 @@ class OfflineMixin:
             from tqdm import TqdmExperimentalWarning
             from tqdm.rich import tqdm
 
-            with warnings.catch_warnings():  # as SB3's ProgressBarCallback, silence "rich is experimental"
+            # As SB3's ProgressBarCallback does, silence tqdm's "rich is experimental" warning.
+            with warnings.catch_warnings():
                 warnings.simplefilter("ignore", TqdmExperimentalWarning)
                 pbar = tqdm(total=gradient_steps)
 
