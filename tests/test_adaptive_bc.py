@@ -14,15 +14,6 @@ from c2algos import AdaptiveBCTD3, BetaController
 SMALL = dict(policy_kwargs=dict(net_arch=[32, 32]), seed=0)
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    # On a small shared CPU, intra-op threads contend and slow small nets down many-fold.
-    threads = th.get_num_threads()
-    th.set_num_threads(1)
-    yield
-    th.set_num_threads(threads)
-
-
 def run(controller, returns):
     return [controller.update(r) for r in returns]
 

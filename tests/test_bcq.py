@@ -2,7 +2,6 @@
 
 import gymnasium as gym
 import numpy as np
-import pytest
 import torch as th
 
 from c2algos import BCQ, replay_buffer_from_dataset
@@ -10,15 +9,6 @@ from c2algos import BCQ, replay_buffer_from_dataset
 OBS_SPACE = gym.spaces.Box(-1.0, 1.0, (3,), np.float32)
 ACTION_SPACE = gym.spaces.Box(-2.0, 2.0, (2,), np.float32)
 SMALL = dict(policy_kwargs=dict(net_arch=[32, 32], vae_arch=[32, 32]), seed=0)
-
-
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    # On a small shared CPU, intra-op threads contend and slow small nets down many-fold.
-    threads = th.get_num_threads()
-    th.set_num_threads(1)
-    yield
-    th.set_num_threads(threads)
 
 
 def make_model(**kwargs):

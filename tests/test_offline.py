@@ -13,15 +13,6 @@ from c2algos import BCQ, TD3BC, AdaptiveBCTD3, copy_weights, replay_buffer_from_
 PENDULUM = gym.make("Pendulum-v1")
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    # On a small shared CPU, intra-op threads contend and slow small nets down many-fold.
-    threads = th.get_num_threads()
-    th.set_num_threads(1)
-    yield
-    th.set_num_threads(threads)
-
-
 def swing_up(obs: np.ndarray) -> float:
     """Energy-pumping swing-up with a PD catch near the top (about -140 per episode)."""
     cos, sin, speed = obs

@@ -13,15 +13,6 @@ ACTION_SPACE = gym.spaces.Box(np.array([-2.0, 0.0], np.float32), np.array([2.0, 
 SMALL = dict(policy_kwargs=dict(net_arch=[32, 32]), seed=0)
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    # On a small shared CPU, intra-op threads contend and slow small nets down many-fold.
-    threads = th.get_num_threads()
-    th.set_num_threads(1)
-    yield
-    th.set_num_threads(threads)
-
-
 def make_model(**kwargs):
     return TD3BC.from_spaces(OBS_SPACE, ACTION_SPACE, **{**SMALL, **kwargs})
 

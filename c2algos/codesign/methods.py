@@ -113,7 +113,10 @@ def _sac(env, config, device):
 
 
 def _bcq(env, config, device):
-    return BCQ("MlpPolicy", env, **_off_policy_kwargs(config, device))
+    kwargs = _off_policy_kwargs(config, device)
+    # Fujimoto's VAE (750, 750) is about twice as wide as his (400, 300) actor: keep the ratio.
+    kwargs["policy_kwargs"]["vae_arch"] = [2 * max(config.net_arch)] * 2
+    return BCQ("MlpPolicy", env, **kwargs)
 
 
 LEARNERS: dict[str, LearnerBuilder] = {
