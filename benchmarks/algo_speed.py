@@ -61,7 +61,8 @@ def build(name: str, env: gym.Env, net_arch: list[int], seed: int):
     return BCQ("MlpPolicy", env, **common)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> list[dict]:
+    """Print the table; return its rows for ``run_all.py``."""
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -75,7 +76,7 @@ def main() -> None:
     parser.add_argument(
         "--bcq", action="store_true", help="also time BCQ (a different algorithm, for reference)"
     )
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
 
     th.set_num_threads(args.threads)
     env = SpacesEnv(args.obs_dim, args.action_dim)
@@ -102,9 +103,21 @@ def main() -> None:
         f"threads={args.threads} steps={args.steps} x {args.rounds} rounds"
     )
     print(f"{'algorithm':<15}{'steps/s (median)':>18}{'x TD3 (paired median)':>24}")
+    rows = []
     for name in names:
         ratio = statistics.median(r / t for r, t in zip(rates[name], rates["TD3"], strict=True))
         print(f"{name:<15}{statistics.median(rates[name]):>18.1f}{ratio:>23.3f}x")
+        if name != "TD3":
+            rows.append(
+                {
+                    "benchmark": f"{name} gradient steps/s vs SB3 TD3, net {args.net_arch}",
+                    "ours": statistics.median(rates[name]),
+                    "stock": statistics.median(rates["TD3"]),
+                    "ratio": ratio,
+                    "target": "ratio >= 0.95" if name != "BCQ" else "(reference)",
+                }
+            )
+    return rows
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ BENCHMARKS = {
         ["--steps", "1000", "--repeats", "15"],
         ["--steps", "300", "--repeats", "3", "--resets", "30"],
     ),
-    "algo_speed": ([], ["--steps", "200"]),
+    "algo_speed": ([], ["--rounds", "6"]),
     "loop_speed": ([], ["--updates", "100"]),
 }
 

@@ -6,6 +6,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -15,7 +16,17 @@ from gymnasium import spaces
 import c2envs  # noqa: F401
 from c2algos import TD3BC
 from c2algos.cli import main as c2_main
-from c2algos.codesign import CoDesignRun, QSurrogate, get_method, resolve_config, run_codesign
+from c2algos.codesign import (
+    METHODS,
+    CoDesignRun,
+    MethodSpec,
+    QSurrogate,
+    get_method,
+    register_method,
+    resolve_config,
+    run_codesign,
+)
+from c2envs import MorphologyMixin
 
 # A few hundred env steps and gradient steps per run: checks the pipeline, not learning.
 TINY = {
@@ -237,3 +248,53 @@ def test_surrogate_ranks_the_better_design_first():
     scores = surrogate(np.array([[0.6], [1.4]]))
     assert scores[1] > scores[0] + 3.0  # true values 0 and 1 / (1 - 0.9) = 10
     assert surrogate.n_evaluations == 2 * 64
+
+
+class MassOnRail(MorphologyMixin, gym.Env):
+    """A user's own env: a cart whose 'mass' scale factor is the design (the README contract)."""
+
+    def __init__(self, morph=None):
+        self._init_morphology(["mass"], morph)
+        self.observation_space = spaces.Box(
+            np.array([-np.inf, -np.inf, 0.5]), np.array([np.inf, np.inf, 1.5]), dtype=np.float64
+        )
+        self.action_space = spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+
+    def _apply_morph(self):
+        pass
+
+    def export_design(self, path):
+        Path(path).write_text(json.dumps(self.morph_dict()))
+        return {"morph": self.morph_dict()}
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self._morph_from_reset_options(options)
+        self.x, self.v = self.np_random.uniform(-0.1, 0.1, size=2)
+        return self._obs(), {}
+
+    def step(self, action):
+        self.v += 0.05 * float(action[0]) / self._morph[0]  # lighter carts accelerate faster
+        self.x += 0.05 * self.v
+        return self._obs(), self.v, False, False, {}
+
+    def _obs(self):
+        return np.array([self.x, self.v, self._morph[0]])
+
+
+def test_a_users_env_and_method_plug_into_the_loop(tmp_path):
+    gym.register("MassOnRail-v0", entry_point=MassOnRail)
+    spec = register_method(
+        MethodSpec("c2_tpe_test", "C2 with TPE", "adaptive_bc", "td3bc", "bo", sampler="tpe")
+    )
+    try:
+        config = tiny_config("MassOnRail-v0", method=spec.name, design_iterations=3)
+        designs, summary = check_run_directory_after(tmp_path, config)
+        assert (
+            json.loads((tmp_path / "run" / summary["best_design_file"]).read_text())["mass"]
+            == (summary["best"]["morph"]["mass"])
+        )
+        assert designs[-1]["source"] == "optimized"
+    finally:
+        del METHODS[spec.name]
+        del gym.registry["MassOnRail-v0"]

@@ -188,26 +188,23 @@ class ConcurrentTrainer:
 
     # ------------------------------------------------------------------ learning
     def end_episode(self, episode_return: float) -> None:
-        """Eq. 13 once per episode, then the population and individual updates."""
+        """Eq. 13 once per episode, then the population and the individual updates."""
         if hasattr(self.individual, "on_episode_end"):
             self.individual.on_episode_end(episode_return)
-        batch = self.config.batch_size
-        if (
-            self.population is not None
-            and self.d_pop.size() >= batch
-            and self.config.pop_updates_per_episode
+        self.individual.logger.record("rollout/episode_return", episode_return)
+        cfg = self.config
+        for model, buffer, steps, clock in (
+            (self.population, self.d_pop, cfg.pop_updates_per_episode, "pop_update_s"),
+            (self.individual, self.d_ind, cfg.ind_updates_per_episode, "ind_update_s"),
         ):
-            start = time.perf_counter()
-            self.population.train(
-                gradient_steps=self.config.pop_updates_per_episode, batch_size=batch
-            )
-            self.timing["pop_update_s"] += time.perf_counter() - start
-        if self.d_ind.size() >= batch and self.config.ind_updates_per_episode:
-            start = time.perf_counter()
-            self.individual.train(
-                gradient_steps=self.config.ind_updates_per_episode, batch_size=batch
-            )
-            self.timing["ind_update_s"] += time.perf_counter() - start
+            if model is None:
+                continue
+            if steps and buffer.size() >= cfg.batch_size:
+                start = time.perf_counter()
+                model.train(gradient_steps=steps, batch_size=cfg.batch_size)
+                self.timing[clock] += time.perf_counter() - start
+            # One row per episode in each SB3 log (progress.csv), indexed by gradient steps.
+            model.logger.dump(step=model._n_updates)
 
     def train_episode(self, seed: int, collector: str = "individual", update: bool = True) -> Chunk:
         """Collect one episode with ``collector``'s policy, store it, and (``update``) learn."""

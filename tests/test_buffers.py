@@ -1,0 +1,92 @@
+"""The co-design buffers: float32, growing with what is filled, SB3-compatible sampling."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+from stable_baselines3 import TD3
+from stable_baselines3.common.logger import configure
+
+from c2algos.codesign.buffers import GrowingReplayBuffer, MixedSampler, StateBuffer
+
+OBS = spaces.Box(-np.inf, np.inf, (5,), np.float64)
+ACT = spaces.Box(-1.0, 1.0, (2,), np.float32)
+
+
+def block(n, start=0):
+    idx = np.arange(start, start + n, dtype=np.float64)
+    obs = np.repeat(idx[:, None], 5, axis=1)
+    return obs, obs + 0.5, np.zeros((n, 2)), idx, np.zeros(n), np.zeros(n)
+
+
+def test_memory_grows_with_what_is_filled_not_with_the_capacity():
+    buffer = GrowingReplayBuffer(10_000_000, OBS, ACT, "cpu", initial_capacity=16)
+    assert buffer.observations.dtype == np.float32
+    assert buffer.observations.nbytes < 1_000  # not 10 million rows
+    buffer.extend(*block(100))
+    assert buffer.size() == 100 and 100 <= buffer.capacity_allocated <= 256
+    np.testing.assert_array_equal(buffer.rewards[:100, 0], np.arange(100))
+    np.testing.assert_array_equal(buffer.next_observations[:100, 0, 0], np.arange(100) + 0.5)
+
+
+def test_full_buffer_overwrites_the_oldest_transitions():
+    buffer = GrowingReplayBuffer(50, OBS, ACT, "cpu", initial_capacity=8)
+    buffer.extend(*block(30))
+    buffer.extend(*block(40, start=30))  # wraps around
+    assert buffer.full and buffer.size() == 50 and buffer.capacity_allocated == 50
+    assert sorted(buffer.rewards[:, 0].tolist()) == list(range(20, 70))
+    buffer.reset()
+    assert buffer.size() == 0
+
+
+def test_per_step_add_matches_extend():
+    a = GrowingReplayBuffer(100, OBS, ACT, "cpu", initial_capacity=2)
+    b = GrowingReplayBuffer(100, OBS, ACT, "cpu", initial_capacity=2)
+    obs, nxt, act, rew, done, _ = block(20)
+    for i in range(20):
+        a.add(obs[i], nxt[i], act[i], rew[i : i + 1], done[i : i + 1], [{}])
+    b.extend(*block(20))
+    for name in ("observations", "next_observations", "actions", "rewards", "dones"):
+        np.testing.assert_array_equal(getattr(a, name)[:20], getattr(b, name)[:20])
+
+
+def test_sb3_td3_trains_from_it():
+    model = TD3("MlpPolicy", _Env(), buffer_size=1, policy_kwargs={"net_arch": [16]}, device="cpu")
+    model.replay_buffer = GrowingReplayBuffer(1000, OBS, ACT, "cpu")
+    model.replay_buffer.extend(*block(64))
+    model.set_logger(configure(None, []))
+    model.train(gradient_steps=3, batch_size=16)
+    assert model._n_updates == 3
+
+
+def test_mixed_sampler_draws_its_share_from_the_second_buffer():
+    primary = GrowingReplayBuffer(1000, OBS, ACT, "cpu")
+    secondary = GrowingReplayBuffer(1000, OBS, ACT, "cpu")
+    primary.extend(*block(100))  # rewards 0..99
+    secondary.extend(*block(100, start=1000))  # rewards 1000..1099
+    batch = MixedSampler(primary, secondary, 0.1).sample(200)
+    rewards = batch.rewards.flatten()
+    assert rewards.shape == (200,) and int((rewards >= 1000).sum()) == 20
+    assert isinstance(batch.observations, th.Tensor)
+
+
+def test_state_buffer_is_a_bounded_fifo():
+    d_init = StateBuffer(capacity=3, obs_dim=2)
+    with pytest.raises(ValueError, match="empty"):
+        d_init.sample(2, np.random.default_rng(0))
+    for i in range(5):
+        d_init.add(np.full(2, i))
+    assert len(d_init) == 3
+    states = d_init.sample(100, np.random.default_rng(0))
+    assert set(states[:, 0].tolist()) == {2.0, 3.0, 4.0}
+
+
+class _Env(gym.Env):
+    observation_space, action_space = OBS, ACT
+
+    def reset(self, *, seed=None, options=None):
+        return np.zeros(5), {}
+
+    def step(self, action):
+        return np.zeros(5), 0.0, False, False, {}
