@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -24,6 +25,7 @@ import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3 import TD3
+from stable_baselines3.common.logger import configure
 
 import c2envs  # noqa: F401
 from c2algos.codesign import ConcurrentTrainer, QSurrogate, get_method, resolve_config, run_codesign
@@ -38,9 +40,13 @@ def time_split(env_id: str, profile: str) -> list[dict]:
 
 
 def update_throughput(
-    env_id: str, updates: int, net: list[int], repeats: int = 3
-) -> tuple[float, float]:
-    """Gradient steps/s of the trainer's update phase and of two plain SB3 TD3 models."""
+    env_id: str, updates: int, net: list[int], rounds: int = 5
+) -> tuple[float, float, float]:
+    """Gradient steps/s of the trainer's update phase and of two plain SB3 TD3s back to back.
+
+    Rounds alternate between the two so that load from other processes hits both alike; the
+    ratio is the median of the per-round ratios.
+    """
     overrides = {
         "net_arch": net,
         "batch_size": 256,
@@ -52,34 +58,40 @@ def update_throughput(
     env = gym.make(env_id, max_episode_steps=1000)
     trainer = ConcurrentTrainer(env, get_method("c2"), config, "cpu")
     trainer.add_chunk(trainer.rollout(seed=0))  # 1000 transitions in D_ind and D_pop
-    trainer.end_episode(0.0)  # warm-up (allocations, first logger calls)
-    start = time.perf_counter()
-    for _ in range(repeats):
-        trainer.end_episode(0.0)
-    ours = 2 * updates * repeats / (time.perf_counter() - start)
-
-    kwargs = dict(
-        buffer_size=1,
-        learning_starts=0,
-        batch_size=256,
-        policy_delay=2,
-        policy_kwargs={"net_arch": net},
-        device="cpu",
-    )
-    stock = [TD3("MlpPolicy", env, **kwargs) for _ in range(2)]
-    from stable_baselines3.common.logger import configure
-
+    stock = [
+        TD3(
+            "MlpPolicy",
+            env,
+            buffer_size=1,
+            learning_starts=0,
+            batch_size=256,
+            policy_delay=2,
+            policy_kwargs={"net_arch": net},
+            device="cpu",
+        )
+        for _ in range(2)
+    ]
     for model in stock:
         model.replay_buffer = trainer.d_pop
         model.set_logger(configure(None, []))
-        model.train(gradient_steps=updates, batch_size=256)
-    start = time.perf_counter()
-    for _ in range(repeats):
+
+    def ours() -> None:
+        trainer.end_episode(0.0)
+
+    def reference() -> None:
         for model in stock:
             model.train(gradient_steps=updates, batch_size=256)
-    reference = 2 * updates * repeats / (time.perf_counter() - start)
+
+    ours(), reference()  # warm-up: allocations, first logger calls
+    rates: dict[str, list[float]] = {"ours": [], "reference": []}
+    for _ in range(rounds):
+        for name, fn in (("ours", ours), ("reference", reference)):
+            start = time.perf_counter()
+            fn()
+            rates[name].append(2 * updates / (time.perf_counter() - start))
     env.close()
-    return ours, reference
+    ratio = statistics.median(o / r for o, r in zip(rates["ours"], rates["reference"], strict=True))
+    return statistics.median(rates["ours"]), statistics.median(rates["reference"]), ratio
 
 
 def surrogate_throughput(
@@ -114,7 +126,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--profile", default="smoke")
     parser.add_argument("--updates", type=int, default=500)
     parser.add_argument("--net", type=int, nargs="+", default=[256, 256])
+    parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     args = parser.parse_args(argv)
+    th.set_num_threads(args.threads)
     print(f"torch threads: {th.get_num_threads()}")
 
     print(f"\n1. time per design iteration ({args.profile} profile, {args.env}), seconds")
@@ -133,17 +147,17 @@ def main(argv: list[str] | None = None) -> list[dict]:
         cells = " ".join(f"{rec['timing_s'][p]:12.3f}" for p in parts)
         print(f"{rec['iteration']:>4} {rec['source']:>10} {cells} {rec['wall_time_s']:8.2f}")
 
-    ours, ref = update_throughput(args.env, args.updates, args.net)
+    ours, ref, ratio = update_throughput(args.env, args.updates, args.net)
     print(f"\n2. update throughput, net {args.net}, batch 256 (gradient steps/s)")
     print(f"   concurrent trainer (TD3BC + AdaptiveBCTD3): {ours:8.1f}")
     print(f"   two SB3 TD3 back to back:                   {ref:8.1f}")
-    print(f"   ratio: {ours / ref:.3f} (target >= 0.95)")
+    print(f"   ratio: {ratio:.3f} (median of per-round ratios; target >= 0.95)")
     rows = [
         {
             "benchmark": f"trainer updates/s vs 2x SB3 TD3, net {args.net}",
             "ours": ours,
             "stock": ref,
-            "ratio": ours / ref,
+            "ratio": ratio,
             "target": "ratio >= 0.95",
         }
     ]

@@ -49,6 +49,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="override a profile key (TOML value), repeatable",
     )
+    run.add_argument(
+        "--threads",
+        type=int,
+        default=1,
+        help="torch intra-op threads (default 1: fastest for these small networks on a CPU; "
+        "resume with the same count to reproduce a run exactly)",
+    )
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.set_defaults(func=_cmd_run)
     from c2algos.leaderboard.cli import add_bench_parser
@@ -58,10 +65,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    import torch
+
     import c2envs  # noqa: F401  (registers the C2 envs)
     from c2algos.codesign import CoDesignRun, get_method, resolve_config
     from c2algos.codesign.config import parse_override
 
+    torch.set_num_threads(args.threads)
     try:  # every input error surfaces here, before any training
         overrides = dict(parse_override(item) for item in args.override)
         get_method(args.method)
