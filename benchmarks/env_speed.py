@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
                 "ours": c2 * 1e6,
                 "stock": stock and stock * 1e6,
                 "ratio": stock and c2 / stock,
-                "target": "ratio <= 1.10",
+                "target": "ratio <= 1.10" if stock_id else "(no stock env)",
             }
         )
         rows.append(
