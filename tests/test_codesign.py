@@ -119,11 +119,16 @@ def test_c2_runs_end_to_end_on_each_env(tmp_path, env_id):
     ],
 )
 def test_baselines_run_end_to_end(tmp_path, method, source, individual):
-    # Coadapt collects 3 warm-up episodes per design without training: give it more.
-    config = tiny_config(method=method, initial_episodes=4, episodes_per_design=4)
+    # Coadapt's first 2 episodes per design are collected by the population, untrained.
+    config = tiny_config(
+        method=method, initial_episodes=4, episodes_per_design=4, pop_warmup_episodes=2
+    )
     designs, summary = check_run_directory_after(tmp_path, config)
     assert [d["source"] for d in designs[1:]] == [source, source]
     assert summary["individual_class"] == individual
+    updates = (tmp_path / "run" / "logs" / "session-0" / "individual" / "progress.csv").read_text()
+    trained_episodes = 3 * 4 - (3 * 2 if method.startswith("coadapt") else 0)
+    assert len(updates.splitlines()) - 1 == trained_episodes  # one log row per trained episode
 
 
 @pytest.mark.parametrize(

@@ -48,6 +48,7 @@ class RunConfig:
     episodes_per_design: int = 100
     ind_updates_per_episode: int = 1000
     pop_updates_per_episode: int = 250
+    pop_warmup_episodes: int = 3  # Coadapt: episodes per design collected by the population
     # TD3 family (appendix table)
     batch_size: int = 256
     net_arch: list[int] = field(default_factory=lambda: [256, 256])
@@ -116,6 +117,7 @@ class RunConfig:
             "n_initial_designs",
             "ind_updates_per_episode",
             "pop_updates_per_episode",
+            "pop_warmup_episodes",
             "search_bo_steps",
         ):
             _check_int(key, getattr(self, key), low=0)

@@ -253,7 +253,11 @@ class CoDesignRun:
             trainer.start_design(np.asarray(p.design["morph"]))
         bar.set_description(f"design {p.iteration + 1}/{cfg.design_iterations}")
         while p.episode < self.episodes_for(p.iteration):
-            warmup = p.episode < self.method.pop_warmup_episodes and trainer.population is not None
+            warmup = (
+                self.method.pop_warmup
+                and p.episode < cfg.pop_warmup_episodes
+                and trainer.population is not None
+            )
             chunk = trainer.train_episode(
                 derive_seed(cfg.seed, p.iteration, p.episode),
                 collector="population" if warmup else "individual",

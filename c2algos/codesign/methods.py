@@ -32,7 +32,9 @@ trained using TD3 and its parameters are not initialized by the population netwo
 ablations compare ``c2_no_copy``, ``c2_direct_copy``, ``c2_fixed_bc`` and ``c2`` (adaptive).
 
 Coadapt methods follow Luck et al.: individual batches draw 10 % of their samples from D_pop
-and the first 3 episodes on each design are collected by the population policy.
+and the first ``pop_warmup_episodes`` episodes on each design (3 of 100 in the ``paper``
+profile) are collected by the population policy without training; the shorter profiles set 0,
+since 3 of their few episodes per design would leave Coadapt almost no training.
 """
 
 from __future__ import annotations
@@ -143,7 +145,7 @@ class MethodSpec:
     copy_population: bool = True
     sampler: str | None = None  # None: the config's search_sampler
     ind_pop_mix: float = 0.0  # share of each individual batch drawn from D_pop
-    pop_warmup_episodes: int = 0  # first episodes per design collected by the population
+    pop_warmup: bool = False  # first episodes per design collected by the population (config)
 
     def __post_init__(self) -> None:
         for role in ("individual", "population"):
@@ -175,7 +177,7 @@ def get_method(name: str) -> MethodSpec:
     return METHODS[name]
 
 
-_COADAPT = dict(ind_pop_mix=0.1, pop_warmup_episodes=3)
+_COADAPT = dict(ind_pop_mix=0.1, pop_warmup=True)
 for _spec in (
     MethodSpec(
         "c2",
