@@ -13,6 +13,7 @@ def plot_designs(records: list[dict[str, Any]], path: Path, title: str = "") -> 
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
     its = [r["iteration"] for r in records]
@@ -24,6 +25,7 @@ def plot_designs(records: list[dict[str, Any]], path: Path, title: str = "") -> 
                 *zip(*pts, strict=True), marker=marker, color="tab:blue", zorder=3, label=source
             )
     ax.set_xlabel("design iteration")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_ylabel("evaluation return")
     surrogate = [(r["iteration"], r["surrogate"]) for r in records if r["surrogate"] is not None]
     if surrogate:
