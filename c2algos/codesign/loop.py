@@ -330,6 +330,7 @@ class CoDesignRun:
         self.env.unwrapped.set_morph(best["morph"])
         suffix = getattr(self.env.unwrapped, "design_file_suffix", ".xml")
         exported = self.env.unwrapped.export_design(self.dir.root / f"best_design{suffix}")
+        exported.pop("path", None)  # absolute; the file is best_design_file in the run dir
         plot_designs(
             self.dir.read_designs(),
             self.dir.plot,
