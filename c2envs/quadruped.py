@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
-import math
 import os
 import shutil
 import sys
@@ -20,9 +19,15 @@ from gymnasium import spaces, utils
 from c2envs.cpg import CPG
 from c2envs.morphology import MorphLike, MorphologyMixin
 from c2envs.quadruped_urdf import (
+    FIXED_BODY_MASS,
+    JOINT_RANGE,
     LEG_NAMES,
     MORPH_NAMES,
     NOMINAL_DIMENSIONS,
+    PLA_DENSITY,
+    PLA_INFILL,
+    SERVO_SPEED,
+    SERVO_TORQUE,
     QuadrupedDimensions,
     build_urdf,
     quadruped_dimensions,
@@ -247,13 +252,13 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         physics_dt: float = 0.002,
         frame_skip: int = 5,
         nominal_dimensions: Mapping[str, float] = NOMINAL_DIMENSIONS,
-        material_density: float = 1240.0,
-        infill: float = 0.2,
-        fixed_body_mass: float = 0.1066,
-        servo_torque: float = 0.22,
-        servo_speed: float = 10.5,
+        material_density: float = PLA_DENSITY,
+        infill: float = PLA_INFILL,
+        fixed_body_mass: float = FIXED_BODY_MASS,
+        servo_torque: float = SERVO_TORQUE,
+        servo_speed: float = SERVO_SPEED,
         servo_position_gain: float = 200.0,
-        joint_range: float = math.pi / 2,
+        joint_range: float = JOINT_RANGE,
         lateral_friction: float = 0.8,
         cpg_frequency: float = 10.0,
         cpg_amplitude: float = 0.4,

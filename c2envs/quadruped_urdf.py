@@ -117,16 +117,25 @@ class QuadrupedDimensions:
         return out
 
 
+# The default robot's mass model and servos (MG90S), shared by the env's constructor.
+PLA_DENSITY = 1240.0  # kg/m^3
+PLA_INFILL = 0.2
+FIXED_BODY_MASS = 0.1066  # kg: 4 servos, Arduino Nano, two 14500 cells, two boost converters
+SERVO_TORQUE = 0.22  # N m
+SERVO_SPEED = 10.5  # rad/s
+JOINT_RANGE = np.pi / 2  # rad
+
+
 def quadruped_dimensions(
     morph: Sequence[float] | np.ndarray,
     nominal: Mapping[str, float] = NOMINAL_DIMENSIONS,
     *,
-    material_density: float = 1240.0,
-    infill: float = 0.2,
-    fixed_body_mass: float = 0.1066,
-    servo_torque: float = 0.22,
-    servo_speed: float = 10.5,
-    joint_range: float = np.pi / 2,
+    material_density: float = PLA_DENSITY,
+    infill: float = PLA_INFILL,
+    fixed_body_mass: float = FIXED_BODY_MASS,
+    servo_torque: float = SERVO_TORQUE,
+    servo_speed: float = SERVO_SPEED,
+    joint_range: float = JOINT_RANGE,
 ) -> QuadrupedDimensions:
     """Dimensions and masses of the design ``morph`` (scale factors in ``MORPH_NAMES`` order)."""
     scale = dict(zip(MORPH_NAMES, np.asarray(morph, dtype=np.float64), strict=True))
