@@ -21,7 +21,8 @@ fp32. The requested setting is an attribute of the model, so SB3's ``save``/``lo
 
 Both precisions share the cheaper per-step machinery of :class:`PrecisionMixin`: a fused (or
 foreach) Adam, the Polyak update of all target networks in one ``torch._foreach_lerp_`` call,
-ReLUs in place after linear layers (:func:`relu_in_place`), and losses kept as tensors until
+each linear layer and its ReLU as one module (:func:`fuse_linear_relu`: the ReLU in place, and
+fused into oneDNN's bf16 product where no gradient is needed), and losses kept as tensors until
 the end of ``train()`` (no per-step ``.item()``).
 """
 
@@ -40,11 +41,12 @@ from torch.nn import functional as F
 __all__ = [
     "PRECISIONS",
     "FP32Linear",
+    "LinearReLU",
     "PrecisionMixin",
     "bf16_supported",
     "foreach_polyak_update",
+    "fuse_linear_relu",
     "keep_output_layers_fp32",
-    "relu_in_place",
     "resolve_precision",
 ]
 
@@ -137,25 +139,69 @@ def keep_output_layers_fp32(module: nn.Module, width: int = OUTPUT_LAYER_WIDTH) 
     return swapped
 
 
-def relu_in_place(module: nn.Module) -> int:
-    """Make every ``nn.ReLU`` that directly follows an ``nn.Linear`` in an ``nn.Sequential``
-    work in place (one tensor less to allocate and write per layer). Returns how many.
+@functools.cache
+def _fused_linear_relu_supported() -> bool:
+    """Whether oneDNN's linear with a fused ReLU post-op runs and agrees with linear + ReLU."""
+    op = getattr(getattr(th.ops, "mkldnn", None), "_linear_pointwise", None)
+    if op is None or not th.backends.mkldnn.is_available():
+        return False
+    x, w, b = (th.randn(*shape).bfloat16() for shape in ((8, 16), (32, 16), (32,)))
+    try:
+        fused = op(x, w, b, "relu", [None], "")
+    except (RuntimeError, TypeError):
+        return False
+    return bool(th.equal(fused, F.relu(F.linear(x, w, b))))
 
-    Safe for autograd: a linear layer's backward needs its input and weight, not its output.
+
+class LinearReLU(nn.Linear):
+    """``ReLU(Linear(x))`` as one module; without autograd on a bf16 CPU path, one oneDNN call.
+
+    With gradients, or in float32, it is ``F.relu(F.linear(x), inplace=True)``: the in-place
+    ReLU is safe for autograd (a linear layer's backward needs its input and weight, not its
+    output). Without gradients (TD targets, action selection, the Q-surrogate) in bf16 on CPU,
+    oneDNN applies the ReLU inside the matrix product (a post-op), which saves a pass over the
+    activations; bf16 element-wise kernels run at a fraction of the matrix units' speed.
+    """
+
+    def forward(self, inputs: th.Tensor) -> th.Tensor:
+        dtype = inputs.dtype
+        if th.is_autocast_enabled(inputs.device.type):
+            dtype = th.get_autocast_dtype(inputs.device.type)
+        if (
+            dtype == th.bfloat16
+            and inputs.device.type == "cpu"
+            and not th.is_grad_enabled()
+            and _fused_linear_relu_supported()
+        ):
+            bias = None if self.bias is None else self.bias.to(dtype)
+            return th.ops.mkldnn._linear_pointwise(
+                inputs.to(dtype), self.weight.to(dtype), bias, "relu", [None], ""
+            )
+        return F.relu(super().forward(inputs), inplace=True)
+
+
+def fuse_linear_relu(module: nn.Module) -> int:
+    """Swap, in place, every ``nn.Linear`` directly followed by an ``nn.ReLU`` in an
+    ``nn.Sequential`` for a :class:`LinearReLU` holding the *same* parameters, and the ReLU for
+    ``nn.Identity`` (indices and ``state_dict`` keys are unchanged). Returns how many.
 
     Args:
         module: the network (e.g. a policy).
     """
-    changed = 0
-    for sequential in module.modules():
+    fused = 0
+    for sequential in list(module.modules()):
         if not isinstance(sequential, nn.Sequential):
             continue
-        layers = list(sequential)
-        for previous, layer in zip(layers, layers[1:], strict=False):
-            if isinstance(layer, nn.ReLU) and isinstance(previous, nn.Linear):
-                layer.inplace = True
-                changed += 1
-    return changed
+        for index in range(len(sequential) - 1):
+            linear, relu = sequential[index], sequential[index + 1]
+            if type(linear) is nn.Linear and isinstance(relu, nn.ReLU):
+                pair = LinearReLU(
+                    linear.in_features, linear.out_features, bias=linear.bias is not None
+                )
+                pair.weight, pair.bias = linear.weight, linear.bias
+                sequential[index], sequential[index + 1] = pair, nn.Identity()
+                fused += 1
+    return fused
 
 
 def foreach_polyak_update(
@@ -228,7 +274,7 @@ class PrecisionMixin:
 
     def _setup_precision(self) -> None:
         self._compute_precision = resolve_precision(self.precision, self.device)  # type: ignore[attr-defined]
-        relu_in_place(self.policy)  # type: ignore[attr-defined]
+        fuse_linear_relu(self.policy)  # type: ignore[attr-defined]
         if self._compute_precision == "bf16":
             keep_output_layers_fp32(self.policy)  # type: ignore[attr-defined]
         pairs = self._target_pairs()

@@ -15,10 +15,11 @@ from c2algos import BCQ, SAC, TD3, TD3BC, AdaptiveBCTD3, copy_weights, replay_bu
 from c2algos.precision import (
     PRECISIONS,
     FP32Linear,
+    LinearReLU,
     bf16_supported,
     foreach_polyak_update,
+    fuse_linear_relu,
     keep_output_layers_fp32,
-    relu_in_place,
     resolve_precision,
 )
 
@@ -85,7 +86,7 @@ def test_bf16_trains_with_fp32_master_weights_and_outputs(algo, kwargs):
     model = build(algo, kwargs, "bf16")
     assert model.compute_precision == "bf16"
     thin = [m for m in model.policy.modules() if isinstance(m, FP32Linear)]
-    hidden = [m for m in model.policy.modules() if type(m) is nn.Linear]
+    hidden = [m for m in model.policy.modules() if isinstance(m, LinearReLU)]
     assert thin and hidden and all(m.out_features == 64 for m in hidden)
     assert all(m.out_features <= 32 for m in thin)
     before = [p.detach().clone() for p in model.policy.parameters()]
@@ -175,7 +176,23 @@ def test_model_update_targets_moves_every_target_by_tau():
         th.testing.assert_close(target.detach(), 0.1 * p)
 
 
-def test_output_layers_share_parameters_and_relu_in_place_keeps_gradients():
+@needs_bf16
+def test_fused_linear_relu_matches_linear_then_relu_in_bf16_inference():
+    th.manual_seed(0)
+    layer = LinearReLU(23, 256)
+    x = th.randn(512, 23)
+    with th.inference_mode(), th.autocast("cpu", dtype=th.bfloat16):
+        fused = layer(x)
+        reference = th.relu(nn.functional.linear(x, layer.weight, layer.bias))
+    assert fused.dtype == th.bfloat16 and (fused >= 0).all()
+    th.testing.assert_close(fused, reference, rtol=0, atol=0)
+    with th.no_grad():  # fp32: the plain linear then ReLU
+        th.testing.assert_close(
+            layer(x), th.relu(nn.functional.linear(x, layer.weight, layer.bias))
+        )
+
+
+def test_output_layers_and_fused_linear_relu_share_parameters_and_keep_gradients():
     def net():
         th.manual_seed(0)
         return nn.Sequential(
@@ -184,10 +201,11 @@ def test_output_layers_share_parameters_and_relu_in_place_keeps_gradients():
 
     plain, lean = net(), net()
     weight = lean[0].weight
+    assert fuse_linear_relu(lean) == 2
     assert keep_output_layers_fp32(lean, width=32) == 1
     assert lean[0].weight is weight and isinstance(lean[4], FP32Linear)
-    assert type(lean[0]) is nn.Linear
-    assert relu_in_place(lean) == 2 and lean[1].inplace
+    assert isinstance(lean[0], LinearReLU) and isinstance(lean[1], nn.Identity)
+    assert lean.state_dict().keys() == plain.state_dict().keys()
     x = th.randn(32, 5)
     for model in (plain, lean):
         model(x).pow(2).mean().backward()
