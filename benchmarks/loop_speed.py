@@ -1,6 +1,7 @@
 """Speed of the co-design loop's parts: updates, design search, Q-surrogate (issue 11's numbers).
 
     python benchmarks/loop_speed.py [--net 256 256] [--updates 250] [--quality-seeds 10]
+    python benchmarks/loop_speed.py --parts surrogate        # tables 3 and 4 only
 
 Prints five tables, all on one torch thread, in one process:
 
@@ -68,6 +69,9 @@ _H_P = 1e-4 * np.array(
         [4047, 8828, 8732, 5743, 1091, 381],
     ]
 )
+
+
+PARTS = ("updates", "search", "surrogate", "quality")
 
 
 def hartmann6(x: np.ndarray) -> np.ndarray:
@@ -248,7 +252,7 @@ def surrogate_rates(model: TD3BC, obs_dim: int, n_morph: int) -> dict[str, float
     }
     for surrogate in surrogates.values():
         surrogate(designs[:16])
-    for _ in range(3):
+    for _ in range(5):  # the best of 5 rounds: the one least disturbed by other processes
         for name, surrogate in surrogates.items():
             start = time.perf_counter()
             surrogate(designs)
@@ -305,11 +309,31 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--search-iterations", type=int, default=5)
     parser.add_argument("--pop-steps", type=int, default=2000, help="TD3BC offline steps")
     parser.add_argument("--quality-seeds", type=int, default=10)
+    parser.add_argument(
+        "--parts",
+        nargs="+",
+        choices=PARTS,
+        default=list(PARTS),
+        help="which tables: updates (1), search (2), surrogate (3 and 4), quality (5)",
+    )
     args = parser.parse_args(argv)
     th.set_num_threads(1)
     print(f"torch {th.__version__}, threads: {th.get_num_threads()}, net {args.net}")
     rows = []
 
+    if "updates" in args.parts:
+        rows += updates_table(args)
+    if "search" in args.parts:
+        rows += search_table(args)
+    if "surrogate" in args.parts:
+        rows += surrogate_table(args)
+    if "quality" in args.parts and args.quality_seeds:
+        rows += quality_table(args)
+    return rows
+
+
+def updates_table(args: argparse.Namespace) -> list[dict]:
+    rows = []
     rates = update_throughput(args.net, args.updates, args.rounds)
     bf16_ratio = statistics.median(b / f for b, f in zip(rates["bf16"], rates["fp32"], strict=True))
     fp32_ratio = statistics.median(
@@ -329,7 +353,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
                     medians["fp32"], bf16_ratio, "ratio >= 1.5"))  # fmt: skip
     rows.append(row(f"trainer updates/s fp32 vs SB3 TD3, net {args.net}", medians["fp32"],
                     medians["stock"], fp32_ratio, "ratio >= 1.1"))  # fmt: skip
+    return rows
 
+
+def search_table(args: argparse.Namespace) -> list[dict]:
+    rows = []
     print("\n2. design search, 30 random + 30 GP-UCB on the Q-surrogate (32 states), seconds")
     print("   (median per iteration: surrogate + search, then the study saved to a journal file")
     print("   or to SQLite; target <= 2 s)")
@@ -349,7 +377,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
                     target="<= 2 s",
                 )  # fmt: skip
             )
+    return rows
 
+
+def surrogate_table(args: argparse.Namespace) -> list[dict]:
+    rows = []
     model, data, env = population("C2HalfCheetah-v0", args.net, args.pop_steps, "bf16")
     obs_dim, n_morph = env.observation_space.shape[0], len(env.unwrapped.morph_names)
     print(f"\n3. Q-surrogate throughput, net {args.net}, (state, design) evaluations/s")
@@ -365,20 +397,21 @@ def main(argv: list[str] | None = None) -> list[dict]:
         f"\n4. Spearman of bf16 vs fp32 surrogate scores, 60 candidates: {rho:.4f} (target >= 0.99)"
     )
     rows.append(row("surrogate ranking bf16 vs fp32 (Spearman, 60 designs)", rho, target=">= 0.99"))
+    return rows
 
-    if args.quality_seeds:
-        best = search_quality(args.quality_seeds)
-        print(
-            f"\n5. Hartmann-6 best value (max 3.32237), 30 + 30 steps, {args.quality_seeds} seeds"
-        )
-        for sampler, values in best.items():
-            stats = f"mean {np.mean(values):.4f}  median {np.median(values):.4f}"
-            print(f"   {sampler:<15} {stats}  min {np.min(values):.4f}")
-        wins = sum(a >= b for a, b in zip(best["gp-ucb"], best["gp-ucb-botorch"], strict=True))
-        print(f"   gp-ucb >= gp-ucb-botorch on {wins} of {args.quality_seeds} seeds")
-        ours, stock = float(np.mean(best["gp-ucb"])), float(np.mean(best["gp-ucb-botorch"]))
-        rows.append(row("Hartmann-6 best value, gp-ucb vs BoTorch (mean)", ours, stock,
-                        target="ours >= stock"))  # fmt: skip
+
+def quality_table(args: argparse.Namespace) -> list[dict]:
+    rows = []
+    best = search_quality(args.quality_seeds)
+    print(f"\n5. Hartmann-6 best value (max 3.32237), 30 + 30 steps, {args.quality_seeds} seeds")
+    for sampler, values in best.items():
+        stats = f"mean {np.mean(values):.4f}  median {np.median(values):.4f}"
+        print(f"   {sampler:<15} {stats}  min {np.min(values):.4f}")
+    wins = sum(a >= b for a, b in zip(best["gp-ucb"], best["gp-ucb-botorch"], strict=True))
+    print(f"   gp-ucb >= gp-ucb-botorch on {wins} of {args.quality_seeds} seeds")
+    ours, stock = float(np.mean(best["gp-ucb"])), float(np.mean(best["gp-ucb-botorch"]))
+    rows.append(row("Hartmann-6 best value, gp-ucb vs BoTorch (mean)", ours, stock,
+                    target="ours >= stock"))  # fmt: skip
     return rows
 
 
