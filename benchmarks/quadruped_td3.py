@@ -1,16 +1,33 @@
 """Does a short TD3 run on C2Quadruped-v0 beat the best constant gait? (issue 12, part 4)
 
 Usage: ``python benchmarks/quadruped_td3.py [--steps 15000] [--seeds 0 1 2] [--morph ...]
-[--env-kwargs '{"unwrap_offsets": true}']``
+[--env-kwargs '{"normalize_joint_velocities": true}'] [--actor-squash inward]
+[--noise normal|ou|held --noise-sigma 0.1 --noise-hold 20] [--eval-at 15000 ...]
+[--reference RETURN] [--save-dir DIR]``
 
-Trains stock stable-baselines3 TD3 (one torch thread, [256, 256] nets, Gaussian exploration
-noise 0.1, 1000 random warm-up steps) on one design (default: the default robot) and
-evaluates the deterministic policy on 3 episodes of 1000 steps. The reference is the best
-constant phase action found by a search over the classic gaits and 64 seeded random actions
-(one full episode each), refined by 32 Gaussian perturbations of the best; the classic walk
+Trains stable-baselines3 TD3 (one torch thread, [256, 256] nets, 1000 random warm-up steps,
+by default stock: Gaussian exploration noise 0.1, ``tanh`` actor) on one design (default: the
+default robot) and evaluates the deterministic policy on 3 episodes of 1000 steps. The
+reference is the best constant phase action found by a search over the classic gaits and 64
+seeded random actions (one full episode each), refined by 32 Gaussian perturbations of the
+best (``--reference`` skips the search and compares with a given return); the classic walk
 gait is shown too. Returns use the env's default reward; x is the distance walked in 10 s
 (m). For the policies it prints how constant their actions are (a good gait is a constant
 action; TD3's actor tends to jitter or saturate).
+
+Options for the diagnosis: ``--noise ou`` / ``held`` (exploration noise correlated over
+``--noise-hold`` steps, stationary std ``--noise-sigma``); ``--actor-squash inward`` (the
+actor's ``tanh`` passes gradients that pull a saturated output back into the box
+unattenuated: :class:`InwardTanh`); ``--eval-at`` (also evaluate after these step counts of
+the same run); the env's observation options through ``--env-kwargs``.
+
+Findings (default design, 15k steps, best constant action 7950, walk 4026): stock TD3 returns
+5898 / 4274 / 3808 (seeds 0-2) with a saturated actor (``tanh``'s derivative at the policy's
+actions is 0 at the median step, so the actor stops following the critic; 84 % of its input
+sensitivity comes from the unscaled hip velocities). ``--env-kwargs
+'{"normalize_joint_velocities": true}' --actor-squash inward`` is the best setting found:
+7246 / 6341 / 6841, still below the best constant action; the numbers and what did not help
+are in the env's docstring (Action Space).
 """
 
 from __future__ import annotations
@@ -23,12 +40,79 @@ import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3 import TD3
-from stable_baselines3.common.noise import NormalActionNoise
+from stable_baselines3.common.noise import (
+    ActionNoise,
+    NormalActionNoise,
+    OrnsteinUhlenbeckActionNoise,
+)
 
 import c2envs  # noqa: F401  (registers the ids)
 from c2envs.quadruped import GAITS
 
 ENV_ID = "C2Quadruped-v0"
+
+
+class HeldActionNoise(ActionNoise):
+    """Gaussian noise drawn anew every ``hold`` steps and held in between (and at episode
+    starts): exploration that lasts long enough for the CPG to walk the perturbed gait."""
+
+    def __init__(self, sigma: np.ndarray, hold: int, seed: int | None = None) -> None:
+        super().__init__()
+        self._sigma, self._hold = np.asarray(sigma, dtype=np.float64), int(hold)
+        self._rng = np.random.default_rng(seed)
+        self.reset()
+
+    def reset(self) -> None:
+        self._count = 0
+
+    def __call__(self) -> np.ndarray:
+        if self._count % self._hold == 0:
+            self._value = self._rng.normal(0.0, self._sigma)
+        self._count += 1
+        return self._value
+
+
+class _InwardTanhFunction(torch.autograd.Function):
+    """``tanh`` whose backward pass lets a gradient that pulls a saturated output back into
+    (-1, 1) through unattenuated (derivative 1) and damps the others as ``tanh`` does."""
+
+    @staticmethod
+    def forward(ctx, z: torch.Tensor) -> torch.Tensor:  # noqa: ANN001
+        a = torch.tanh(z)
+        ctx.save_for_backward(a)
+        return a
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor) -> torch.Tensor:  # noqa: ANN001
+        (a,) = ctx.saved_tensors
+        # Gradient descent moves a by -grad: inward where grad and a have the same sign.
+        inward = grad * a > 0
+        return grad * torch.where(inward, torch.ones_like(a), 1.0 - a * a)
+
+
+class InwardTanh(torch.nn.Module):
+    """The actor's output squashing with :class:`_InwardTanhFunction`'s gradient: an actor
+    saturated at +-1 (``tanh``'s derivative underflows to 0) can still follow a critic that
+    asks for a smaller action (cf. Hausknecht & Stone 2016, "inverting gradients")."""
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        return _InwardTanhFunction.apply(z)
+
+
+def make_noise(kind: str, sigma: float, hold: int, seed: int) -> ActionNoise:
+    """``normal``: white Gaussian (SB3's default choice); ``ou``: Ornstein-Uhlenbeck with
+    correlation time ``hold`` steps and stationary std ``sigma``; ``held``: piecewise
+    constant over ``hold`` steps."""
+    if kind == "normal":
+        return NormalActionNoise(np.zeros(4), np.full(4, sigma))
+    if kind == "ou":
+        theta = 1.0 / hold  # per step (dt = 1)
+        return OrnsteinUhlenbeckActionNoise(
+            np.zeros(4), np.full(4, sigma * np.sqrt(2.0 * theta)), theta=theta, dt=1.0
+        )
+    if kind == "held":
+        return HeldActionNoise(np.full(4, sigma), hold, seed=seed)
+    raise ValueError(f"unknown noise {kind!r}")
 
 
 def episode(env: gym.Env, policy, seed: int, trace: dict | None = None) -> tuple[float, float]:
@@ -83,48 +167,98 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--morph", type=float, nargs=6, default=None)
     parser.add_argument("--env-kwargs", type=json.loads, default={}, help="JSON object")
+    parser.add_argument("--noise", choices=["normal", "ou", "held"], default="normal")
+    parser.add_argument("--noise-sigma", type=float, default=0.1)
+    parser.add_argument("--noise-hold", type=int, default=20, help="steps (ou, held)")
+    parser.add_argument(
+        "--actor-squash",
+        choices=["tanh", "inward"],
+        default="tanh",
+        help="inward: tanh forward, unattenuated gradient towards the inside of the box",
+    )
+    parser.add_argument("--gamma", type=float, default=0.99)
+    parser.add_argument("--learning-rate", type=float, default=1e-3)
+    parser.add_argument(
+        "--reference",
+        type=float,
+        default=None,
+        help="skip the constant-action search and compare with this return",
+    )
+    parser.add_argument(
+        "--eval-at", type=int, nargs="*", default=[], help="also evaluate after these steps"
+    )
+    parser.add_argument("--save-dir", default=None, help="save each seed's model here")
     args = parser.parse_args()
     torch.set_num_threads(1)
     env_kwargs = {"morph": args.morph, **args.env_kwargs}
     env = gym.make(ENV_ID, **env_kwargs)
 
-    start = time.perf_counter()
-    action, const_ret, const_x = best_constant_action(env, args.steps // 1000)
-    print(
-        f"best constant action {np.round(action, 2)}: return {const_ret:.0f}, x {const_x:.2f} m"
-        f" (search {time.perf_counter() - start:.0f} s)"
-    )
+    if args.reference is None:
+        start = time.perf_counter()
+        action, const_ret, const_x = best_constant_action(env, args.steps // 1000)
+        print(
+            f"best constant action {np.round(action, 2)}: return {const_ret:.0f}, x "
+            f"{const_x:.2f} m (search {time.perf_counter() - start:.0f} s)"
+        )
+    else:
+        const_ret = args.reference
+        print(f"reference return {const_ret:.0f} (given, no search)")
     walk = [episode(env, lambda o: GAITS["walk"], seed=100 + k) for k in range(3)]
     walk_ret = float(np.mean([r for r, _ in walk]))
     print(f"walk gait: return {walk_ret:.0f}, x {np.mean([x for _, x in walk]):.2f} m")
+    print(
+        f"TD3: noise {args.noise} sigma {args.noise_sigma}"
+        + (f" hold {args.noise_hold}" if args.noise != "normal" else "")
+        + f", actor squash {args.actor_squash}, gamma {args.gamma}, lr {args.learning_rate}, "
+        f"env kwargs {args.env_kwargs}",
+        flush=True,
+    )
+    returns = []
     for seed in args.seeds:
         start = time.perf_counter()
         model = TD3(
             "MlpPolicy",
             gym.make(ENV_ID, **env_kwargs),
+            learning_rate=args.learning_rate,
+            gamma=args.gamma,
             learning_starts=1000,
-            action_noise=NormalActionNoise(np.zeros(4), np.full(4, 0.1)),
+            action_noise=make_noise(args.noise, args.noise_sigma, args.noise_hold, seed),
             policy_kwargs={"net_arch": [256, 256]},
             seed=seed,
         )
-        model.learn(args.steps)
+        if args.actor_squash == "inward":
+            model.actor.mu[-1] = InwardTanh()
+            model.actor_target.mu[-1] = InwardTanh()
+        checkpoints = sorted({*(n for n in args.eval_at if n < args.steps), args.steps})
+        done_steps = 0
+        for n in checkpoints:
+            model.learn(n - done_steps, reset_num_timesteps=done_steps == 0)
+            done_steps = n
 
-        def policy(obs: np.ndarray, model: TD3 = model) -> np.ndarray:
-            return model.predict(obs, deterministic=True)[0]
+            def policy(obs: np.ndarray, model: TD3 = model) -> np.ndarray:
+                return model.predict(obs, deterministic=True)[0]
 
-        trace: dict = {}
-        results = [episode(env, policy, seed=100 + k, trace=trace) for k in range(3)]
-        ret = float(np.mean([r for r, _ in results]))
-        x = float(np.mean([x for _, x in results]))
-        actions = np.array(trace["actions"])
-        print(
-            f"TD3 seed {seed}, {args.steps} steps: return {ret:.0f} ({ret / const_ret:.2f}x the "
-            f"best constant action, {ret / walk_ret:.2f}x walk), x {x:.2f} m; actions: std "
-            f"within the episodes {actions.std(axis=0).mean():.2f}, mean |change| per step "
-            f"{np.abs(np.diff(actions, axis=0)).mean():.2f}, {np.mean(np.abs(actions) > 0.95):.0%}"
-            f" within 0.05 of +-1 (train {time.perf_counter() - start:.0f} s)",
-            flush=True,
-        )
+            trace: dict = {}
+            results = [episode(env, policy, seed=100 + k, trace=trace) for k in range(3)]
+            ret = float(np.mean([r for r, _ in results]))
+            x = float(np.mean([x for _, x in results]))
+            actions = np.array(trace["actions"])
+            print(
+                f"TD3 seed {seed}, {n} steps: return {ret:.0f} ({ret / const_ret:.2f}x the "
+                f"best constant action, {ret / walk_ret:.2f}x walk), x {x:.2f} m; actions: std "
+                f"within the episodes {actions.std(axis=0).mean():.2f}, mean |change| per "
+                f"step {np.abs(np.diff(actions, axis=0)).mean():.2f}, "
+                f"{np.mean(np.abs(actions) > 0.95):.0%} within 0.05 of +-1, mean action "
+                f"{np.round(actions.mean(axis=0), 2)} (train {time.perf_counter() - start:.0f} s)",
+                flush=True,
+            )
+            if args.save_dir is not None:
+                model.save(f"{args.save_dir}/td3_seed{seed}_{n}")
+        returns.append(ret)
+    print(
+        f"TD3 mean over seeds {args.seeds}: return {np.mean(returns):.0f} "
+        f"({np.mean(returns) / const_ret:.2f}x the best constant action)"
+    )
 
 
 if __name__ == "__main__":

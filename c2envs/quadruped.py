@@ -215,6 +215,35 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     components between -1 and +1 and use those slips; with the option on they did worse
     (``benchmarks/quadruped_td3.py``; 15k steps, 4 seeds: mean return 2900 against 4800).
 
+    What a short TD3 run learns (``benchmarks/quadruped_td3.py``, default design, 15k steps,
+    seeds 0-2; the best constant action, ``[-0.02, 0.59, -0.84, 0.19]``, returns 7950, the walk
+    4026, the best constant action among the first 15 candidates of the search, TD3's budget in
+    episodes, 6217). Stock TD3 (``tanh`` actor, white Gaussian noise 0.1) returns 5898 / 4274 /
+    3808 (0.59x on average) with a bang-bang actor (82-89 % of the action components within 0.05
+    of +-1). Measured on the trained actors (one evaluation episode): stock seed 0's
+    pre-``tanh`` activations have a median magnitude of 9.6 (89 % above 2), ``tanh``'s
+    derivative is exactly 0 in float32 at the median step, so the actor no longer follows its
+    critic, whose gradient points back into the box on 22 % of the saturated components (50 %
+    for a run with the CPG state observed, which froze at the constant corner ``[1, 1, 1, 1]``:
+    return 1936); 84 % of the actor's input sensitivity (``|dz/dx|`` times the input's spread)
+    comes from the 12 unscaled hip-velocity numbers, which drive the saturation. Not the cause,
+    or no help on the seed tried: reward noise (per-step std 1.2 against a mean of 8 under the
+    best constant action), the action's delay (the coupling locks an oscillator to a new offset
+    at 80 1/s, more than half of it within one control step), exploration noise correlated over
+    20 steps (``--noise held --noise-sigma 0.3``, seed 0: 5600 against 5898) or the body's x, y
+    in the observation (``exclude_current_positions_from_observation``, seed 0: 3896). What
+    works best: ``normalize_joint_velocities=True`` with an actor whose squashing passes
+    gradients towards the inside of the box (``--actor-squash inward``): 7246 / 6341 / 6841
+    (0.86x on average, 27-32 % saturated, 11 % on seed 1), above stock TD3 on every seed and
+    above the equal-budget constant search, but still below the best constant action. Either
+    change alone does not: the normalised velocities give 7225 / 603 / 6598 (the middle actor
+    saturated), the inward squashing on the unscaled observation 6898 / 3101 (seeds 0 and 1).
+    Twice the budget (30k steps) does not close the gap either: stock seed 0 6674 (0.84x, 93 %
+    saturated), the best setting's seed 1 7022 (0.88x, 11 % saturated). The trained actors are
+    not constant gaits: even the best setting's actors change their action by about 0.5 per step, a
+    feedback law on the hip states, while the optimum found by the search is one constant
+    action.
+
     | Num | Action | Leg |
     |-----|--------|-----|
     | 0 | phase offset / pi | left front |
@@ -240,6 +269,31 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     | 40:46 | morph | the design (scale factors) | - |
 
     At reset the histories repeat the initial joint state and ``prev_action`` is zero.
+
+    Three options change what the agent sees, never the simulation or the reward (all off by
+    default, which is the paper's state):
+
+    - ``normalize_joint_velocities=True`` divides ``joint_vel`` and ``joint_vel_history`` by
+      ``servo_speed``, which bounds them, so they lie in about [-1, 1]. The servo is slew-rate
+      limited, so these 12 numbers are square waves of +-10.5 rad/s, about 70 times the spread
+      of the hip angles (std 0.15 rad) that carry the same phase and 14 times or more that of
+      every other number that varies; unscaled they dominate a freshly initialised network's
+      first layer. In ``benchmarks/quadruped_td3.py`` (stock TD3, 15k steps, seeds 0-2) it
+      raised the return on seeds 0 and 2 (5898 -> 7225, 3808 -> 6598) and collapsed seed 1 (4274
+      -> 603: the actor saturated, see Action Space); together with an actor whose squashing
+      lets gradients pull it back from +-1 it is the best setting found (see the script).
+    - ``exclude_current_positions_from_observation=True`` leaves out the body's world x and y
+      (44 numbers; ``observation_structure`` starts with ``body_z``), as Gymnasium's MuJoCo
+      envs do by default: the reward does not depend on them, but x grows to 7 m in a good
+      episode, so a value network sees inputs it has never been trained on as the policy
+      improves. Alone it did not help stock TD3 (seed 0: 3896 against 5898).
+    - ``include_cpg_state_in_observation=True`` adds the CPG's hidden state before the design
+      (58 numbers): ``cpg_phase``, cos and sin of the four oscillator phases, and
+      ``cpg_lock_error``, each oscillator's distance (rad, unwrapped, about the mean) from its
+      commanded place, which the linear coupling closes; 2 pi there is a slip under way. It
+      makes the state (nearly) Markov but did not help: with the normalised velocities both seeds
+      tried froze at a corner of the action box (``[1, 1, 1, 1]``, return 1936;
+      ``[1, -1, 1, 1]``, 2064).
 
     ## Rewards
     ``r_t = (x_{t+1} - x_t) / alpha_1 - alpha_2 ||a_t||^2 + alpha_3`` (paper), with ``x`` the
@@ -320,6 +374,12 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     design's rest pitch) or a fixed angle in rad (0.0: the paper's Eq. 20 as written) |
     | unwrap_offsets | False | pass each offset modulo 2 pi nearest the current one instead
     of ``varphi = pi a`` (with which crossing +-1 slips a cycle) |
+    | exclude_current_positions_from_observation | False | leave the body's x, y out of the
+    observation (44 numbers) |
+    | normalize_joint_velocities | False | hip velocities (and history) divided by
+    ``servo_speed`` in the observation |
+    | include_cpg_state_in_observation | False | add the CPG phases (cos, sin) and lock
+    errors before the design (12 more numbers) |
     | alpha_1 | 0.001 | divisor of the forward progress, s |
     | alpha_2 | 0.1 | weight of the action cost |
     | alpha_3 | 1.0 | constant reward per step |
@@ -359,6 +419,9 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         cpg_coupling: float = 20.0,
         hip_neutral: float | str = "level",
         unwrap_offsets: bool = False,
+        exclude_current_positions_from_observation: bool = False,
+        normalize_joint_velocities: bool = False,
+        include_cpg_state_in_observation: bool = False,
         alpha_1: float = 0.001,
         alpha_2: float = 0.1,
         alpha_3: float = 1.0,
@@ -398,6 +461,12 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         self._lateral_friction = lateral_friction
         self.hip_neutral = self._check_hip_neutral(hip_neutral, joint_range)
         self.unwrap_offsets = bool(unwrap_offsets)
+        self.exclude_current_positions_from_observation = bool(
+            exclude_current_positions_from_observation
+        )
+        self.normalize_joint_velocities = bool(normalize_joint_velocities)
+        self.include_cpg_state_in_observation = bool(include_cpg_state_in_observation)
+        self._servo_speed = float(servo_speed)
         # "level" tilts the legs by at most what leaves the CPG's swing inside the joint range.
         self._max_level_pitch = max(0.0, joint_range - abs(cpg_offset) - abs(cpg_amplitude))
         self._cpg = CPG(
@@ -421,7 +490,11 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
         self.observation_structure: dict[str, int] = {
-            "body_pos": 3,
+            **(
+                {"body_z": 1}
+                if self.exclude_current_positions_from_observation
+                else {"body_pos": 3}
+            ),
             "body_rpy": 3,
             "body_linvel": 3,
             "body_angvel": 3,
@@ -430,6 +503,11 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
             "joint_pos_history": 8,
             "joint_vel_history": 8,
             "prev_action": 4,
+            **(
+                {"cpg_phase": 8, "cpg_lock_error": 4}
+                if self.include_cpg_state_in_observation
+                else {}
+            ),
             "morph": len(MORPH_NAMES),
         }
         n_phys = sum(self.observation_structure.values()) - len(MORPH_NAMES)
@@ -448,7 +526,8 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         self._prev_action = np.zeros(4)
         self._joint_pos_hist = np.zeros((2, 4))
         self._joint_vel_hist = np.zeros((2, 4))
-        self._last_obs = np.zeros(self.observation_space.shape)
+        # The full 46 numbers, whatever the observation leaves out (step reads x and q).
+        self._last_obs = np.zeros(46)
 
     @staticmethod
     def _check_hip_neutral(value: float | str, joint_range: float) -> float | str:
@@ -583,6 +662,24 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
             ]
         )
 
+    def _observe(self, full: np.ndarray) -> np.ndarray:
+        """The observation (a copy) from the full 46 numbers."""
+        obs = full.copy()
+        if self.normalize_joint_velocities:
+            obs[16:20] /= self._servo_speed
+            obs[28:36] /= self._servo_speed
+        if self.include_cpg_state_in_observation:
+            cpg = self._cpg
+            # How far each oscillator is from its commanded place (rad, unwrapped: the linear
+            # coupling closes it, so 2 pi here is a pending slip), about the common mean.
+            psi = cpg.phase - cpg.varphi
+            obs = np.concatenate(
+                [obs[:-6], np.cos(cpg.phase), np.sin(cpg.phase), psi - psi.mean(), obs[-6:]]
+            )
+        if self.exclude_current_positions_from_observation:
+            obs = obs[2:]
+        return obs
+
     # ------------------------------------------------------------------ gym API
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -604,7 +701,7 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         self._joint_pos_hist = np.stack([q, q])
         self._joint_vel_hist = np.stack([qd, qd])
         self._last_obs = self._get_obs(pose, vel, q, qd)
-        return self._last_obs.copy(), {"x_position": pose[0], "y_position": pose[1]}
+        return self._observe(self._last_obs), {"x_position": pose[0], "y_position": pose[1]}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = np.asarray(action, dtype=np.float64).reshape(4)
@@ -655,11 +752,11 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
             "reward_ctrl": ctrl,
             "reward_constant": self.alpha_3,
         }
-        return obs.copy(), float(reward), terminated, False, info
+        return self._observe(obs), float(reward), terminated, False, info
 
     def _physics_error(self, message: str) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         self._sim_broken = True
-        return self._last_obs.copy(), 0.0, False, True, {"physics_error": message}
+        return self._observe(self._last_obs), 0.0, False, True, {"physics_error": message}
 
     def contact_forces(self) -> np.ndarray:
         """Force of the floor on each part (world frame, N) at the last physics step, normal
