@@ -18,7 +18,8 @@ action; TD3's actor tends to jitter or saturate).
 Options for the diagnosis: ``--noise ou`` / ``held`` (exploration noise correlated over
 ``--noise-hold`` steps, stationary std ``--noise-sigma``); ``--actor-squash inward`` (the
 actor's ``tanh`` passes gradients that pull a saturated output back into the box
-unattenuated: :class:`InwardTanh`); ``--eval-at`` (also evaluate after these step counts of
+unattenuated: :class:`c2algos.squash.InwardTanh`, the ``actor_squash`` option of
+c2algos' TD3 family, swapped into stock TD3 here); ``--eval-at`` (also evaluate after these step counts of
 the same run); the env's observation options through ``--env-kwargs``.
 
 Findings (default design, 15k steps, best constant action 7950, walk 4026): stock TD3 returns
@@ -47,6 +48,7 @@ from stable_baselines3.common.noise import (
 )
 
 import c2envs  # noqa: F401  (registers the ids)
+from c2algos.squash import InwardTanh
 from c2envs.quadruped import GAITS
 
 ENV_ID = "C2Quadruped-v0"
@@ -70,33 +72,6 @@ class HeldActionNoise(ActionNoise):
             self._value = self._rng.normal(0.0, self._sigma)
         self._count += 1
         return self._value
-
-
-class _InwardTanhFunction(torch.autograd.Function):
-    """``tanh`` whose backward pass lets a gradient that pulls a saturated output back into
-    (-1, 1) through unattenuated (derivative 1) and damps the others as ``tanh`` does."""
-
-    @staticmethod
-    def forward(ctx, z: torch.Tensor) -> torch.Tensor:  # noqa: ANN001
-        a = torch.tanh(z)
-        ctx.save_for_backward(a)
-        return a
-
-    @staticmethod
-    def backward(ctx, grad: torch.Tensor) -> torch.Tensor:  # noqa: ANN001
-        (a,) = ctx.saved_tensors
-        # Gradient descent moves a by -grad: inward where grad and a have the same sign.
-        inward = grad * a > 0
-        return grad * torch.where(inward, torch.ones_like(a), 1.0 - a * a)
-
-
-class InwardTanh(torch.nn.Module):
-    """The actor's output squashing with :class:`_InwardTanhFunction`'s gradient: an actor
-    saturated at +-1 (``tanh``'s derivative underflows to 0) can still follow a critic that
-    asks for a smaller action (cf. Hausknecht & Stone 2016, "inverting gradients")."""
-
-    def forward(self, z: torch.Tensor) -> torch.Tensor:
-        return _InwardTanhFunction.apply(z)
 
 
 def make_noise(kind: str, sigma: float, hold: int, seed: int) -> ActionNoise:

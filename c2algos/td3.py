@@ -38,6 +38,7 @@ from torch.nn import functional as F
 
 from c2algos.offline import OfflineMixin
 from c2algos.precision import PrecisionMixin, mean_of
+from c2algos.squash import ACTOR_SQUASHES, InwardTanh
 
 __all__ = ["TD3", "ActorLoss"]
 
@@ -74,6 +75,9 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
         target_policy_noise: std of the target policy smoothing noise (scaled actions).
         target_noise_clip: clip of that noise.
         precision: ``"fp32"`` (default) or ``"bf16"``, see :mod:`c2algos.precision`.
+        actor_squash: the actor's output squashing, ``"tanh"`` (default) or ``"inward"``
+            (``tanh`` whose gradients towards the inside of the box are not damped, for actors
+            that saturate), see :mod:`c2algos.squash`.
         stats_window_size: episodes averaged in the rollout logs.
         tensorboard_log: TensorBoard folder, or None.
         policy_kwargs: keyword arguments of the policy (``net_arch``, ...).
@@ -107,6 +111,7 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
         target_policy_noise: float = 0.2,
         target_noise_clip: float = 0.5,
         precision: str = "fp32",
+        actor_squash: str = "tanh",
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -118,6 +123,11 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
         _init_setup_model: bool = True,
     ):
         self._init_precision(precision)
+        if actor_squash not in ACTOR_SQUASHES:
+            raise ValueError(
+                f"actor_squash must be one of {sorted(ACTOR_SQUASHES)}, got {actor_squash!r}"
+            )
+        self.actor_squash = actor_squash
         super().__init__(
             policy,
             env,  # type: ignore[arg-type]
@@ -148,6 +158,14 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
         self._set_spaces(env, observation_space, action_space, _init_setup_model)
         if _init_setup_model:
             self._setup_model()
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        if self.actor_squash == "inward":
+            for actor in (self.actor, self.actor_target):
+                if not isinstance(actor.mu[-1], nn.Tanh):
+                    raise ValueError("actor_squash='inward' needs an actor ending in nn.Tanh")
+                actor.mu[-1] = InwardTanh()
 
     def _target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:
         return [(self.critic, self.critic_target), (self.actor, self.actor_target)]

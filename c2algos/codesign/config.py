@@ -83,6 +83,12 @@ def _beta_rules() -> Sequence[str]:
     return sorted(RULES)
 
 
+def _actor_squashes() -> Sequence[str]:
+    from c2algos.squash import ACTOR_SQUASHES
+
+    return sorted(ACTOR_SQUASHES)
+
+
 def _precisions() -> Sequence[str]:
     from c2algos.precision import PRECISIONS
 
@@ -135,6 +141,11 @@ class RunConfig:
     target_policy_noise: float = hp(0.2, "std of the target policy smoothing noise", low=0.0)
     target_noise_clip: float = hp(0.5, "clip of the target policy smoothing noise", low=0.0)
     exploration_noise: float = hp(0.1, "std of the Gaussian exploration noise", low=0.0)
+    actor_squash: str = hp(
+        "tanh",
+        "output squashing of the TD3-family actors (inward: tanh with undamped inward gradients)",
+        choices=_actor_squashes,
+    )
     ind_buffer_size: int = hp(1_000_000, "capacity of D_ind", low=1)
     pop_buffer_size: int = hp(10_000_000, "capacity of D_pop", low=1)
     init_buffer_size: int = hp(1_000_000, "capacity of D_init", low=1)
