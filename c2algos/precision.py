@@ -164,19 +164,15 @@ class LinearReLU(nn.Linear):
     """
 
     def forward(self, inputs: th.Tensor) -> th.Tensor:
-        dtype = inputs.dtype
-        if th.is_autocast_enabled(inputs.device.type):
-            dtype = th.get_autocast_dtype(inputs.device.type)
-        if (
-            dtype == th.bfloat16
-            and inputs.device.type == "cpu"
-            and not th.is_grad_enabled()
-            and _fused_linear_relu_supported()
-        ):
-            bias = None if self.bias is None else self.bias.to(dtype)
-            return th.ops.mkldnn._linear_pointwise(
-                inputs.to(dtype), self.weight.to(dtype), bias, "relu", [None], ""
-            )
+        if not th.is_grad_enabled() and inputs.device.type == "cpu":
+            dtype = inputs.dtype
+            if th.is_autocast_enabled("cpu"):
+                dtype = th.get_autocast_dtype("cpu")
+            if dtype == th.bfloat16 and _fused_linear_relu_supported():
+                bias = None if self.bias is None else self.bias.to(dtype)
+                return th.ops.mkldnn._linear_pointwise(
+                    inputs.to(dtype), self.weight.to(dtype), bias, "relu", [None], ""
+                )
         return F.relu(super().forward(inputs), inplace=True)
 
 

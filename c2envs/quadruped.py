@@ -80,6 +80,29 @@ for _gait in GAITS.values():
     _gait.setflags(write=False)
 
 
+# The state the env computes (the paper's 40 numbers, then the design); the observation
+# options leave out or add to it (``observation_structure``).
+FULL_STRUCTURE: dict[str, int] = {
+    "body_pos": 3,
+    "body_rpy": 3,
+    "body_linvel": 3,
+    "body_angvel": 3,
+    "joint_pos": 4,
+    "joint_vel": 4,
+    "joint_pos_history": 8,
+    "joint_vel_history": 8,
+    "prev_action": 4,
+    "morph": len(MORPH_NAMES),
+}
+_OFFSETS = dict(
+    zip(FULL_STRUCTURE, np.cumsum([0, *FULL_STRUCTURE.values()]).tolist(), strict=False)
+)
+_VELOCITY_SLICES = tuple(
+    slice(_OFFSETS[name], _OFFSETS[name] + FULL_STRUCTURE[name])
+    for name in ("joint_vel", "joint_vel_history")
+)
+
+
 class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     r"""
     ## Description
@@ -489,27 +512,12 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         self._camera = (float(camera_distance), float(camera_yaw), float(camera_pitch))
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
-        self.observation_structure: dict[str, int] = {
-            **(
-                {"body_z": 1}
-                if self.exclude_current_positions_from_observation
-                else {"body_pos": 3}
-            ),
-            "body_rpy": 3,
-            "body_linvel": 3,
-            "body_angvel": 3,
-            "joint_pos": 4,
-            "joint_vel": 4,
-            "joint_pos_history": 8,
-            "joint_vel_history": 8,
-            "prev_action": 4,
-            **(
-                {"cpg_phase": 8, "cpg_lock_error": 4}
-                if self.include_cpg_state_in_observation
-                else {}
-            ),
-            "morph": len(MORPH_NAMES),
-        }
+        head, tail = dict(list(FULL_STRUCTURE.items())[:-1]), {"morph": FULL_STRUCTURE["morph"]}
+        if self.exclude_current_positions_from_observation:
+            head = {"body_z": 1, **{k: v for k, v in head.items() if k != "body_pos"}}
+        if self.include_cpg_state_in_observation:
+            head = {**head, "cpg_phase": 8, "cpg_lock_error": 4}
+        self.observation_structure: dict[str, int] = {**head, **tail}
         n_phys = sum(self.observation_structure.values()) - len(MORPH_NAMES)
         self.observation_space = spaces.Box(
             low=np.concatenate([np.full(n_phys, -np.inf), self.morph_space.low]),
@@ -526,8 +534,8 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         self._prev_action = np.zeros(4)
         self._joint_pos_hist = np.zeros((2, 4))
         self._joint_vel_hist = np.zeros((2, 4))
-        # The full 46 numbers, whatever the observation leaves out (step reads x and q).
-        self._last_obs = np.zeros(46)
+        # The full state, whatever the observation leaves out (step reads x and q).
+        self._last_obs = np.zeros(sum(FULL_STRUCTURE.values()))
 
     @staticmethod
     def _check_hip_neutral(value: float | str, joint_range: float) -> float | str:
@@ -663,11 +671,11 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         )
 
     def _observe(self, full: np.ndarray) -> np.ndarray:
-        """The observation (a copy) from the full 46 numbers."""
+        """The observation (a copy) from the full state (:data:`FULL_STRUCTURE`)."""
         obs = full.copy()
         if self.normalize_joint_velocities:
-            obs[16:20] /= self._servo_speed
-            obs[28:36] /= self._servo_speed
+            for velocities in _VELOCITY_SLICES:
+                obs[velocities] /= self._servo_speed
         if self.include_cpg_state_in_observation:
             cpg = self._cpg
             # How far each oscillator is from its commanded place (rad, unwrapped: the linear
