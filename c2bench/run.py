@@ -73,7 +73,8 @@ class CoDesignRun:
         self._stack.enter_context(self.dir.lock())
         self.dir.remove_stray_temps()
         if resume:
-            theirs = self.dir.read_config()
+            # Through RunConfig: a key added since that run began counts at its default.
+            theirs = RunConfig.from_dict(self.dir.read_config()).to_dict()
             mine = self.config.to_dict()
             differing = sorted(
                 k for k in set(mine) | set(theirs) if k != "device" and mine.get(k) != theirs.get(k)

@@ -212,6 +212,18 @@ def test_run_directory_of_another_run_is_not_overwritten(tmp_path):
     assert (tmp_path / "config.json").read_text() == before
 
 
+def test_a_run_saved_before_a_config_key_existed_resumes(tmp_path):
+    config = tiny_config(design_iterations=1, n_initial_designs=1)
+    summary = run_codesign(config, tmp_path, progress=False)
+    saved = json.loads((tmp_path / "config.json").read_text())
+    del saved["actor_squash"]  # as written by a version without that key
+    (tmp_path / "config.json").write_text(json.dumps(saved))
+    assert run_codesign(config, tmp_path, resume=True, progress=False) == summary
+    changed = tiny_config(design_iterations=1, n_initial_designs=1, actor_squash="inward")
+    with pytest.raises(ValueError, match=r"differs in \['actor_squash'\]"):
+        CoDesignRun(changed, tmp_path, resume=True, progress=False)
+
+
 def test_bad_input_fails_before_training(tmp_path, capsys):
     base = ["run", "--env", "C2HalfCheetah-v0", "--profile", "smoke", "--out", str(tmp_path / "x")]
     assert c2_main([*base, "--method", "nope"]) == 2
