@@ -427,6 +427,13 @@ def test_a_bad_experiment_json_is_a_problem(tmp_path: Path) -> None:
     assert report.tables[0].methods["c2"].n_seeds == 1  # the runs are still read
 
 
+def test_complete_only_leaves_out_the_runs_in_progress(sweep: Path) -> None:
+    (table,) = build_report(sweep, complete_only=True).tables
+    rnd = table.methods["random"]
+    assert rnd.partial_seeds == [] and rnd.seed_means == {0: 1.0, 1: 1.75}
+    assert table.methods["c2"].seed_means == {0: 2.5, 1: 3.5, 2: 5.25}
+
+
 # ----------------------------------------------------------------------------- files, plots
 def test_report_files_and_plots(sweep: Path) -> None:
     for seed in (0, 1):

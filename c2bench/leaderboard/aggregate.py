@@ -651,12 +651,20 @@ def build_table(
     )
 
 
-def build_report(root: Path) -> Report:
-    """Read and check every run under ``root`` and compute the leaderboard."""
+def build_report(root: Path, complete_only: bool = False) -> Report:
+    """Read and check every run under ``root`` and compute the leaderboard.
+
+    Args:
+        root: the sweep directory.
+        complete_only: leave out the runs still in progress (for a report committed beside
+            the complete runs only, which a clone then reproduces).
+    """
     root = Path(root)
     experiment, problems = read_experiment(root)
     runs, run_problems = read_runs(root, experiment)
     problems += run_problems
+    if complete_only:
+        runs = [run for run in runs if run.complete]
     groups = {g.name: g for g in experiment.groups} if experiment else {}
     table_keys: dict[tuple[str, str], dict[str, list[RunRecord]]] = defaultdict(dict)
     for group in groups.values():  # the experiment's order first

@@ -3,7 +3,7 @@
 ::
 
     c2 bench run EXPERIMENT_FILE --out DIR [--workers N] [--launcher local|ray] [--group G]...
-    c2 bench report DIR [--no-plots] [--strict]
+    c2 bench report DIR [--no-plots] [--strict] [--complete-only]
 
 ``c2 bench run`` runs every planned run of the experiment file (schema and layout in
 :mod:`c2bench.leaderboard.experiment`) as a ``c2 run`` subprocess under ``DIR/runs``, skipping
@@ -14,7 +14,8 @@ started, running ones stop at a checkpoint; the same command continues). ``c2 be
 aggregates whatever run directories exist under ``DIR`` (complete or partial) into
 ``DIR/LEADERBOARD.md``, ``results.json``, ``results.csv`` and ``plots/``, listing every
 problem with the run directories under "Problems" and on stderr; with ``--strict`` a problem
-is an error (exit 1, nothing written). Without the ``c2`` script:
+is an error (exit 1, nothing written); ``--complete-only`` leaves out the runs still in
+progress. Without the ``c2`` script:
 ``python -m c2bench.leaderboard.cli bench run ...``.
 """
 
@@ -66,6 +67,11 @@ def add_bench_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
         "--strict",
         action="store_true",
         help="a problem with a run directory is an error (exit 1, nothing written)",
+    )
+    report.add_argument(
+        "--complete-only",
+        action="store_true",
+        help="leave out runs still in progress (the report a clone of the complete runs gives)",
     )
     report.set_defaults(func=_cmd_report)
     return bench
@@ -128,7 +134,9 @@ def _cmd_report(args: argparse.Namespace) -> int:
         print(f"c2 bench report: error: {args.dir} is not a directory", file=sys.stderr)
         return EXIT_INPUT
     try:
-        report = write_report(args.dir, plots=not args.no_plots, strict=args.strict)
+        report = write_report(
+            args.dir, plots=not args.no_plots, strict=args.strict, complete_only=args.complete_only
+        )
     except ReportProblems as err:
         for problem in err.report.problems:
             print(f"c2 bench report: error: {problem.text(args.dir)}", file=sys.stderr)

@@ -27,14 +27,17 @@ class ReportProblems(Exception):
         self.report = report
 
 
-def write_report(root: Path, *, plots: bool = True, strict: bool = False) -> Report:
-    """Build the report of ``root`` and write LEADERBOARD.md, results.json, results.csv, plots/.
+def write_report(
+    root: Path, *, plots: bool = True, strict: bool = False, complete_only: bool = False
+) -> Report:
+    """Build the report of ``root`` and write LEADERBOARD.md, results.json, results.csv, plots/
+    (``complete_only``: of the complete runs only, see :func:`build_report`).
 
     Raises:
         ReportProblems: ``strict`` and a run directory has a problem (nothing is written).
     """
     root = Path(root)
-    report = build_report(root)
+    report = build_report(root, complete_only=complete_only)
     if strict and report.problems:
         raise ReportProblems(report)
     images = {}
