@@ -191,6 +191,8 @@ def fuse_linear_relu(module: nn.Module) -> int:
         for index in range(len(sequential) - 1):
             linear, relu = sequential[index], sequential[index + 1]
             if type(linear) is nn.Linear and isinstance(relu, nn.ReLU):
+                # Its discarded initial weights are drawn from torch's RNG, as for any
+                # nn.Linear; the committed runs depend on that random stream: keep it.
                 pair = LinearReLU(
                     linear.in_features, linear.out_features, bias=linear.bias is not None
                 )
