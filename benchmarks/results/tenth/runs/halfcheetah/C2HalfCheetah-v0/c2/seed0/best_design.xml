@@ -20,36 +20,36 @@
   </asset>
 
   <worldbody>
-    <geom name="floor" size="40 40 40" type="plane" conaffinity="1" rgba="0.8 0.9 0.8 1" density="740.1755535519685" material="MatPlane"/>
+    <geom name="floor" size="40 40 40" type="plane" conaffinity="1" rgba="0.8 0.9 0.8 1" density="635.1009428716701" material="MatPlane"/>
     <light pos="0 0 1.3" dir="-0 0 -1.3" cutoff="100" exponent="1" diffuse="1 1 1" specular="0.1 0.1 0.1" type="directional"/>
-    <body name="torso" pos="0 0 0.7276903956893488">
+    <body name="torso" pos="0 0 0.9129047217837989">
       <joint name="rootx" type="slide" stiffness="0" armature="0" damping="0" axis="1 0 0" limited="false"/>
       <joint name="rootz" type="slide" stiffness="0" armature="0" damping="0" limited="false"/>
       <joint name="rooty" stiffness="0" armature="0" damping="0" axis="0 1 0" limited="false"/>
-      <geom name="torso" size="0.046" fromto="-0.5 0 0 0.5 0 0" type="capsule" density="740.1755535519685"/>
-      <geom name="head" size="0.046 0.15" pos="0.6 0 0.1" axisangle="0 1 0 0.87" type="capsule" density="740.1755535519685"/>
+      <geom name="torso" size="0.046" fromto="-0.5 0 0 0.5 0 0" type="capsule" density="635.1009428716701"/>
+      <geom name="head" size="0.046 0.15" pos="0.6 0 0.1" axisangle="0 1 0 0.87" type="capsule" density="635.1009428716701"/>
       <camera name="track" xyaxes="1 0 0 0 0 1" pos="0 -3 0.3" mode="trackcom"/>
       <body name="bthigh" pos="-0.5 0 0">
         <joint name="bthigh" stiffness="240" range="-0.52 1.05" damping="6" axis="0 1 0"/>
-        <geom name="bthigh" size="0.046 0.21749999999999997" pos="0.15000000000000002 0 -0.195" axisangle="0 1 0 -3.8" type="capsule" density="740.1755535519685"/>
+        <geom name="bthigh" size="0.046 0.21749999999999997" pos="0.15000000000000002 0 -0.195" axisangle="0 1 0 -3.8" type="capsule" density="635.1009428716701"/>
         <body name="bshin" pos="0.24 0 -0.375">
           <joint name="bshin" stiffness="180" range="-0.785 0.785" damping="4.5" axis="0 1 0"/>
-          <geom name="bshin" size="0.046 0.075" pos="-0.07 0 -0.035" axisangle="0 1 0 -2.03" type="capsule" rgba="0.9 0.6 0.6 1" density="740.1755535519685"/>
-          <body name="bfoot" pos="-0.14 0 -0.07">
+          <geom name="bshin" size="0.046 0.14368659605850215" pos="-0.13410748965460204 0 -0.06705374482730102" axisangle="0 1 0 -2.03" type="capsule" rgba="0.9 0.6 0.6 1" density="635.1009428716701"/>
+          <body name="bfoot" pos="-0.26821497930920407 0 -0.13410748965460204">
             <joint name="bfoot" stiffness="120" range="-0.4 0.785" damping="3" axis="0 1 0"/>
-            <geom name="bfoot" size="0.046 0.08031567932801435" pos="0.02563266361532373 0 -0.08287894568954673" axisangle="0 1 0 -0.27" type="capsule" rgba="0.9 0.6 0.6 1" density="740.1755535519685"/>
+            <geom name="bfoot" size="0.046 0.14100000000000001" pos="0.045 0 -0.14550000000000002" axisangle="0 1 0 -0.27" type="capsule" rgba="0.9 0.6 0.6 1" density="635.1009428716701"/>
           </body>
         </body>
       </body>
       <body name="fthigh" pos="0.5 0 0">
         <joint name="fthigh" stiffness="180" range="-1 0.7" damping="4.5" axis="0 1 0"/>
-        <geom name="fthigh" size="0.046 0.0665" pos="-0.035 0 -0.06" axisangle="0 1 0 0.52" type="capsule" density="740.1755535519685"/>
+        <geom name="fthigh" size="0.046 0.0665" pos="-0.035 0 -0.06" axisangle="0 1 0 0.52" type="capsule" density="635.1009428716701"/>
         <body name="fshin" pos="-0.07 0 -0.12">
           <joint name="fshin" stiffness="120" range="-1.2 0.87" damping="3" axis="0 1 0"/>
-          <geom name="fshin" size="0.046 0.053" pos="0.0325 0 -0.045" axisangle="0 1 0 -0.6" type="capsule" rgba="0.9 0.6 0.6 1" density="740.1755535519685"/>
-          <body name="ffoot" pos="0.065 0 -0.09">
+          <geom name="fshin" size="0.046 0.159" pos="0.0975 0 -0.135" axisangle="0 1 0 -0.6" type="capsule" rgba="0.9 0.6 0.6 1" density="635.1009428716701"/>
+          <body name="ffoot" pos="0.195 0 -0.27">
             <joint name="ffoot" stiffness="60" range="-0.5 0.5" damping="1.5" axis="0 1 0"/>
-            <geom name="ffoot" size="0.046 0.035" pos="0.0225 0 -0.035" axisangle="0 1 0 -0.6" type="capsule" rgba="0.9 0.6 0.6 1" density="740.1755535519685"/>
+            <geom name="ffoot" size="0.046 0.035" pos="0.0225 0 -0.035" axisangle="0 1 0 -0.6" type="capsule" rgba="0.9 0.6 0.6 1" density="635.1009428716701"/>
           </body>
         </body>
       </body>

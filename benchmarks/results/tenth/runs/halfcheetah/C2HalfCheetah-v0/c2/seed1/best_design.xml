@@ -20,36 +20,36 @@
   </asset>
 
   <worldbody>
-    <geom name="floor" size="40 40 40" type="plane" conaffinity="1" rgba="0.8 0.9 0.8 1" density="647.6408421966141" material="MatPlane"/>
+    <geom name="floor" size="40 40 40" type="plane" conaffinity="1" rgba="0.8 0.9 0.8 1" density="709.5142448646942" material="MatPlane"/>
     <light pos="0 0 1.3" dir="-0 0 -1.3" cutoff="100" exponent="1" diffuse="1 1 1" specular="0.1 0.1 0.1" type="directional"/>
-    <body name="torso" pos="0 0 0.7715180125302581">
+    <body name="torso" pos="0 0 0.6612027678708031">
       <joint name="rootx" type="slide" stiffness="0" armature="0" damping="0" axis="1 0 0" limited="false"/>
       <joint name="rootz" type="slide" stiffness="0" armature="0" damping="0" limited="false"/>
       <joint name="rooty" stiffness="0" armature="0" damping="0" axis="0 1 0" limited="false"/>
-      <geom name="torso" size="0.046" fromto="-0.5 0 0 0.5 0 0" type="capsule" density="647.6408421966141"/>
-      <geom name="head" size="0.046 0.15" pos="0.6 0 0.1" axisangle="0 1 0 0.87" type="capsule" density="647.6408421966141"/>
+      <geom name="torso" size="0.046" fromto="-0.5 0 0 0.5 0 0" type="capsule" density="709.5142448646942"/>
+      <geom name="head" size="0.046 0.15" pos="0.6 0 0.1" axisangle="0 1 0 0.87" type="capsule" density="709.5142448646942"/>
       <camera name="track" xyaxes="1 0 0 0 0 1" pos="0 -3 0.3" mode="trackcom"/>
       <body name="bthigh" pos="-0.5 0 0">
         <joint name="bthigh" stiffness="240" range="-0.52 1.05" damping="6" axis="0 1 0"/>
-        <geom name="bthigh" size="0.046 0.21749999999999997" pos="0.15000000000000002 0 -0.195" axisangle="0 1 0 -3.8" type="capsule" density="647.6408421966141"/>
+        <geom name="bthigh" size="0.046 0.21749999999999997" pos="0.15000000000000002 0 -0.195" axisangle="0 1 0 -3.8" type="capsule" density="709.5142448646942"/>
         <body name="bshin" pos="0.24 0 -0.375">
           <joint name="bshin" stiffness="180" range="-0.785 0.785" damping="4.5" axis="0 1 0"/>
-          <geom name="bshin" size="0.046 0.19319490499227324" pos="-0.18031524465945506 0 -0.09015762232972753" axisangle="0 1 0 -2.03" type="capsule" rgba="0.9 0.6 0.6 1" density="647.6408421966141"/>
-          <body name="bfoot" pos="-0.3606304893189101 0 -0.18031524465945506">
+          <geom name="bshin" size="0.046 0.075" pos="-0.07 0 -0.035" axisangle="0 1 0 -2.03" type="capsule" rgba="0.9 0.6 0.6 1" density="709.5142448646942"/>
+          <body name="bfoot" pos="-0.14 0 -0.07">
             <joint name="bfoot" stiffness="120" range="-0.4 0.785" damping="3" axis="0 1 0"/>
-            <geom name="bfoot" size="0.046 0.047" pos="0.015 0 -0.0485" axisangle="0 1 0 -0.27" type="capsule" rgba="0.9 0.6 0.6 1" density="647.6408421966141"/>
+            <geom name="bfoot" size="0.046 0.047" pos="0.015 0 -0.0485" axisangle="0 1 0 -0.27" type="capsule" rgba="0.9 0.6 0.6 1" density="709.5142448646942"/>
           </body>
         </body>
       </body>
       <body name="fthigh" pos="0.5 0 0">
         <joint name="fthigh" stiffness="180" range="-1 0.7" damping="4.5" axis="0 1 0"/>
-        <geom name="fthigh" size="0.046 0.0665" pos="-0.035 0 -0.06" axisangle="0 1 0 0.52" type="capsule" density="647.6408421966141"/>
+        <geom name="fthigh" size="0.046 0.0665" pos="-0.035 0 -0.06" axisangle="0 1 0 0.52" type="capsule" density="709.5142448646942"/>
         <body name="fshin" pos="-0.07 0 -0.12">
           <joint name="fshin" stiffness="120" range="-1.2 0.87" damping="3" axis="0 1 0"/>
-          <geom name="fshin" size="0.046 0.1321080696561301" pos="0.08100966535517412 0 -0.112167228953318" axisangle="0 1 0 -0.6" type="capsule" rgba="0.9 0.6 0.6 1" density="647.6408421966141"/>
-          <body name="ffoot" pos="0.16201933071034824 0 -0.224334457906636">
+          <geom name="fshin" size="0.046 0.14779475581811966" pos="0.09062885969979036 0 -0.12548611343047894" axisangle="0 1 0 -0.6" type="capsule" rgba="0.9 0.6 0.6 1" density="709.5142448646942"/>
+          <body name="ffoot" pos="0.1812577193995807 0 -0.2509722268609579">
             <joint name="ffoot" stiffness="60" range="-0.5 0.5" damping="1.5" axis="0 1 0"/>
-            <geom name="ffoot" size="0.046 0.07428032952565577" pos="0.047751640409350135 0 -0.07428032952565577" axisangle="0 1 0 -0.6" type="capsule" rgba="0.9 0.6 0.6 1" density="647.6408421966141"/>
+            <geom name="ffoot" size="0.046 0.035" pos="0.0225 0 -0.035" axisangle="0 1 0 -0.6" type="capsule" rgba="0.9 0.6 0.6 1" density="709.5142448646942"/>
           </body>
         </body>
       </body>
