@@ -20,36 +20,36 @@
   </asset>
 
   <worldbody>
-    <geom name="floor" size="40 40 40" type="plane" conaffinity="1" rgba="0.8 0.9 0.8 1" density="661.5492673333732" material="MatPlane"/>
+    <geom name="floor" size="40 40 40" type="plane" conaffinity="1" rgba="0.8 0.9 0.8 1" density="611.3857289278737" material="MatPlane"/>
     <light pos="0 0 1.3" dir="-0 0 -1.3" cutoff="100" exponent="1" diffuse="1 1 1" specular="0.1 0.1 0.1" type="directional"/>
-    <body name="torso" pos="0 0 0.7595188928516787">
+    <body name="torso" pos="0 0 0.8487972321291968">
       <joint name="rootx" type="slide" stiffness="0" armature="0" damping="0" axis="1 0 0" limited="false"/>
       <joint name="rootz" type="slide" stiffness="0" armature="0" damping="0" limited="false"/>
       <joint name="rooty" stiffness="0" armature="0" damping="0" axis="0 1 0" limited="false"/>
-      <geom name="torso" size="0.046" fromto="-0.5 0 0 0.5 0 0" type="capsule" density="661.5492673333732"/>
-      <geom name="head" size="0.046 0.15" pos="0.6 0 0.1" axisangle="0 1 0 0.87" type="capsule" density="661.5492673333732"/>
+      <geom name="torso" size="0.046" fromto="-0.5 0 0 0.5 0 0" type="capsule" density="611.3857289278737"/>
+      <geom name="head" size="0.046 0.15" pos="0.6 0 0.1" axisangle="0 1 0 0.87" type="capsule" density="611.3857289278737"/>
       <camera name="track" xyaxes="1 0 0 0 0 1" pos="0 -3 0.3" mode="trackcom"/>
       <body name="bthigh" pos="-0.5 0 0">
         <joint name="bthigh" stiffness="240" range="-0.52 1.05" damping="6" axis="0 1 0"/>
-        <geom name="bthigh" size="0.046 0.174" pos="0.12 0 -0.156" axisangle="0 1 0 -3.8" type="capsule" density="661.5492673333732"/>
-        <body name="bshin" pos="0.192 0 -0.3">
+        <geom name="bthigh" size="0.046 0.21749999999999997" pos="0.15000000000000002 0 -0.195" axisangle="0 1 0 -3.8" type="capsule" density="611.3857289278737"/>
+        <body name="bshin" pos="0.24 0 -0.375">
           <joint name="bshin" stiffness="180" range="-0.785 0.785" damping="4.5" axis="0 1 0"/>
-          <geom name="bshin" size="0.046 0.12" pos="-0.11200000000000002 0 -0.05600000000000001" axisangle="0 1 0 -2.03" type="capsule" rgba="0.9 0.6 0.6 1" density="661.5492673333732"/>
-          <body name="bfoot" pos="-0.22400000000000003 0 -0.11200000000000002">
+          <geom name="bshin" size="0.046 0.075" pos="-0.07 0 -0.035" axisangle="0 1 0 -2.03" type="capsule" rgba="0.9 0.6 0.6 1" density="611.3857289278737"/>
+          <body name="bfoot" pos="-0.14 0 -0.07">
             <joint name="bfoot" stiffness="120" range="-0.4 0.785" damping="3" axis="0 1 0"/>
-            <geom name="bfoot" size="0.046 0.1128" pos="0.036 0 -0.1164" axisangle="0 1 0 -0.27" type="capsule" rgba="0.9 0.6 0.6 1" density="661.5492673333732"/>
+            <geom name="bfoot" size="0.046 0.14100000000000001" pos="0.045 0 -0.14550000000000002" axisangle="0 1 0 -0.27" type="capsule" rgba="0.9 0.6 0.6 1" density="611.3857289278737"/>
           </body>
         </body>
       </body>
       <body name="fthigh" pos="0.5 0 0">
         <joint name="fthigh" stiffness="180" range="-1 0.7" damping="4.5" axis="0 1 0"/>
-        <geom name="fthigh" size="0.046 0.10640000000000001" pos="-0.05600000000000001 0 -0.096" axisangle="0 1 0 0.52" type="capsule" density="661.5492673333732"/>
-        <body name="fshin" pos="-0.11200000000000002 0 -0.192">
+        <geom name="fthigh" size="0.046 0.1995" pos="-0.10500000000000001 0 -0.18" axisangle="0 1 0 0.52" type="capsule" density="611.3857289278737"/>
+        <body name="fshin" pos="-0.21000000000000002 0 -0.36">
           <joint name="fshin" stiffness="120" range="-1.2 0.87" damping="3" axis="0 1 0"/>
-          <geom name="fshin" size="0.046 0.12719999999999998" pos="0.078 0 -0.108" axisangle="0 1 0 -0.6" type="capsule" rgba="0.9 0.6 0.6 1" density="661.5492673333732"/>
-          <body name="ffoot" pos="0.156 0 -0.216">
+          <geom name="fshin" size="0.046 0.159" pos="0.0975 0 -0.135" axisangle="0 1 0 -0.6" type="capsule" rgba="0.9 0.6 0.6 1" density="611.3857289278737"/>
+          <body name="ffoot" pos="0.195 0 -0.27">
             <joint name="ffoot" stiffness="60" range="-0.5 0.5" damping="1.5" axis="0 1 0"/>
-            <geom name="ffoot" size="0.046 0.05600000000000001" pos="0.036 0 -0.05600000000000001" axisangle="0 1 0 -0.6" type="capsule" rgba="0.9 0.6 0.6 1" density="661.5492673333732"/>
+            <geom name="ffoot" size="0.046 0.035" pos="0.0225 0 -0.035" axisangle="0 1 0 -0.6" type="capsule" rgba="0.9 0.6 0.6 1" density="611.3857289278737"/>
           </body>
         </body>
       </body>
