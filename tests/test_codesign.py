@@ -202,6 +202,22 @@ def test_same_seed_same_designs_and_resume_after_kill(tmp_path):
     assert rows == (tmp_path / "a" / "episodes.csv").read_text().splitlines()
 
 
+def test_c2_and_random_share_their_initial_iterations(tmp_path):
+    # The report compares methods on the later iterations only because the initial ones are
+    # the same run for every method with the C2 networks: nothing method-specific (search,
+    # sampler, surrogate) may draw from the training's random streams before the search.
+    config = dict(design_iterations=3, n_initial_designs=2)
+    for method in ("c2", "random"):
+        run_codesign(tiny_config(method=method, **config), tmp_path / method, progress=False)
+    c2, rnd = (read_designs(tmp_path / m) for m in ("c2", "random"))
+    assert [d["eval_returns"] for d in c2[:2]] == [d["eval_returns"] for d in rnd[:2]]
+    assert [d["morph"] for d in c2[:2]] == [d["morph"] for d in rnd[:2]]
+    episodes = [(tmp_path / m / "episodes.csv").read_text().splitlines() for m in ("c2", "random")]
+    first = 1 + 2 * TINY["initial_episodes"]  # the header and the initial iterations' rows
+    assert episodes[0][:first] == episodes[1][:first]
+    assert c2[2]["source"] == "optimized" and rnd[2]["source"] == "random"
+
+
 def test_run_directory_of_another_run_is_not_overwritten(tmp_path):
     run_codesign(tiny_config(design_iterations=1, n_initial_designs=1), tmp_path, progress=False)
     before = (tmp_path / "config.json").read_text()
