@@ -370,6 +370,21 @@ def test_a_budget_difference_under_one_profile_is_flagged(tmp_path: Path) -> Non
     assert titles == {f"{HC} (episodes_per_design 2)", f"{HC} (episodes_per_design 100)"}
 
 
+def test_a_key_a_run_predates_counts_at_its_default(tmp_path: Path) -> None:
+    # c2 was saved before actor_squash and beta_rule existed; random has both, at their
+    # defaults, and a genuinely different ind_pop_mix.
+    for seed in (0, 1):
+        write_run(tmp_path / f"c2{seed}", HC, "c2", seed, [1.0, 2.0, 3.0, 4.0])
+        write_run(
+            tmp_path / f"random{seed}", HC, "random", seed, [1.0, 2.0, 3.0, 4.0],
+            config={"actor_squash": "tanh", "beta_rule": "relative", "ind_pop_mix": 0.2},
+        )  # fmt: skip
+    report = build_report(tmp_path)
+    assert report.problems == []
+    (table,) = report.tables
+    assert table.settings == ["`ind_pop_mix`: c2 0.1, random 0.2"]
+
+
 @pytest.mark.parametrize(
     ("damage", "message"),
     [

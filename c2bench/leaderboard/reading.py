@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from c2algos.codesign import RunConfig
 from c2bench.leaderboard.experiment import EXPERIMENT_JSON, Experiment, run_dir_for
 from c2bench.rundir import RunDataError, RunDirectory, finite
 
@@ -159,6 +160,9 @@ def load_run(run_dir: Path, group: str = "") -> tuple[RunRecord | None, list[Pro
     bad = _identity_problem(config)
     if bad:
         return None, [Problem("bad-config", directory.config, f"{bad}; left out")]
+    # As on resume, a RunConfig key added after the run was saved counts at its default, so
+    # neither the budget check nor the settings line mistakes a run's age for a difference.
+    config = {**RunConfig().to_dict(), **config}
     problems = []
     try:
         designs = directory.read_designs()
