@@ -24,11 +24,18 @@ Prints five tables, all on one torch thread, in one process:
 5. the search's quality: the best value of Hartmann-6 (maximum 3.32237) found by 30 + 30 steps
    of ``gp-ucb`` and of ``gp-ucb-botorch`` (the BoTorch path it replaces) over
    ``--quality-seeds`` seeds. Target: ``gp-ucb`` at least as good.
+6. the ceiling of table 1's bf16 ratio: a plain-PyTorch TD3 gradient step of the same shapes
+   (C2HalfCheetah-v0's observation and action sizes, ``--net`` MLPs, batch 256, policy delay 2,
+   fused Adam, one foreach Polyak update) with every tensor in bf16 (weights, Adam state,
+   batch: no fp32 master weights, no casts) against the same step in fp32. No scheme that keeps
+   fp32 weights and losses can gain more than this at this size. Rounds alternate; the ratio is
+   the median of the per-round ratios.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import statistics
 import tempfile
 import time
@@ -44,6 +51,7 @@ from scipy.stats import spearmanr
 from stable_baselines3 import TD3 as SB3TD3
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.logger import configure
+from torch.nn import functional as F
 
 import c2envs  # noqa: F401  (registers the C2 envs)
 from c2algos import TD3BC, AdaptiveBCTD3, copy_weights
@@ -71,7 +79,7 @@ _H_P = 1e-4 * np.array(
 )
 
 
-PARTS = ("updates", "search", "surrogate", "quality")
+PARTS = ("updates", "search", "surrogate", "quality", "ceiling")
 
 
 def hartmann6(x: np.ndarray) -> np.ndarray:
@@ -175,6 +183,46 @@ def update_throughput(net: list[int], updates: int, rounds: int) -> dict[str, li
             rates[name].append(2 * updates / (time.perf_counter() - start))
     env.close()
     return rates
+
+
+def plain_td3_rate(
+    dtype: th.dtype, net: list[int], obs_dim: int, act_dim: int, steps: int
+) -> float:
+    """Gradient steps/s of a plain-PyTorch TD3 step (batch 256) with every tensor in ``dtype``."""
+
+    def mlp(inputs: int, outputs: int, *tail: th.nn.Module) -> th.nn.Sequential:
+        layers: list[th.nn.Module] = []
+        for width in net:
+            layers += [th.nn.Linear(inputs, width), th.nn.ReLU(inplace=True)]
+            inputs = width
+        return th.nn.Sequential(*layers, th.nn.Linear(inputs, outputs), *tail).to(dtype)
+
+    actor, q1, q2 = mlp(obs_dim, act_dim, th.nn.Tanh()), *(mlp(obs_dim + act_dim, 1) for _ in "12")
+    actor_t, q1_t, q2_t = (copy.deepcopy(m).requires_grad_(False) for m in (actor, q1, q2))
+    actor_opt = th.optim.Adam(actor.parameters(), 3e-4, fused=True)
+    critic_opt = th.optim.Adam([*q1.parameters(), *q2.parameters()], 3e-4, fused=True)
+    online = [p for m in (actor, q1, q2) for p in m.parameters()]
+    target = [p for m in (actor_t, q1_t, q2_t) for p in m.parameters()]
+    obs, next_obs = th.randn(2, 256, obs_dim, dtype=dtype)
+    actions, rewards = th.rand(256, act_dim, dtype=dtype) * 2 - 1, th.randn(256, 1, dtype=dtype)
+    start = time.perf_counter()
+    for step in range(steps):
+        with th.no_grad():
+            noise = (0.2 * th.randn_like(actions)).clamp_(-0.5, 0.5)
+            next_sa = th.cat([next_obs, (actor_t(next_obs) + noise).clamp_(-1, 1)], dim=1)
+            y = rewards + 0.99 * th.min(q1_t(next_sa), q2_t(next_sa))
+        sa = th.cat([obs, actions], dim=1)
+        critic_loss = F.mse_loss(q1(sa), y) + F.mse_loss(q2(sa), y)
+        critic_opt.zero_grad()
+        critic_loss.backward()
+        critic_opt.step()
+        if step % 2 == 0:
+            actor_loss = -q1(th.cat([obs, actor(obs)], dim=1)).mean()
+            actor_opt.zero_grad()
+            actor_loss.backward(inputs=list(actor.parameters()))
+            actor_opt.step()
+            th._foreach_lerp_(target, online, 0.005)
+    return steps / (time.perf_counter() - start)
 
 
 def population(
@@ -314,7 +362,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         nargs="+",
         choices=PARTS,
         default=list(PARTS),
-        help="which tables: updates (1), search (2), surrogate (3 and 4), quality (5)",
+        help="which tables: updates (1), search (2), surrogate (3, 4), quality (5), ceiling (6)",
     )
     args = parser.parse_args(argv)
     th.set_num_threads(1)
@@ -329,6 +377,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
         rows += surrogate_table(args)
     if "quality" in args.parts and args.quality_seeds:
         rows += quality_table(args)
+    if "ceiling" in args.parts:
+        rows += ceiling_table(args)
     return rows
 
 
@@ -354,6 +404,22 @@ def updates_table(args: argparse.Namespace) -> list[dict]:
     rows.append(row(f"trainer updates/s fp32 vs SB3 TD3, net {args.net}", medians["fp32"],
                     medians["stock"], fp32_ratio, "ratio >= 1.1"))  # fmt: skip
     return rows
+
+
+def ceiling_table(args: argparse.Namespace) -> list[dict]:
+    env = gym.make("C2HalfCheetah-v0")
+    dims = env.observation_space.shape[0], env.action_space.shape[0]
+    env.close()
+    rates: dict[th.dtype, list[float]] = {th.bfloat16: [], th.float32: []}
+    for round_idx in range(args.rounds):
+        for dtype in list(rates)[round_idx % 2 :] + list(rates)[: round_idx % 2]:
+            rates[dtype].append(plain_td3_rate(dtype, args.net, *dims, 2 * args.updates))
+    pairs = zip(rates[th.bfloat16], rates[th.float32], strict=True)
+    ratio = statistics.median(b / f for b, f in pairs)
+    bf16, fp32 = (statistics.median(rates[d]) for d in (th.bfloat16, th.float32))
+    print(f"\n6. ceiling: plain-PyTorch TD3 step, all bf16 vs all fp32, net {args.net}, batch 256")
+    print(f"   all bf16 {bf16:8.1f} steps/s, all fp32 {fp32:8.1f} steps/s: {ratio:.2f}x")
+    return [row(f"plain TD3 step all-bf16 vs fp32 (ceiling), net {args.net}", bf16, fp32, ratio)]
 
 
 def search_table(args: argparse.Namespace) -> list[dict]:
