@@ -105,7 +105,7 @@ def test_bf16_trains_with_fp32_master_weights_and_outputs(algo, kwargs):
 
 
 @needs_bf16
-@pytest.mark.parametrize("algo, kwargs", ALGOS[:2] + ALGOS[3:], ids=["TD3", "TD3BC", "SAC", "BCQ"])
+@pytest.mark.parametrize("algo, kwargs", ALGOS, ids=[a.__name__ for a, _ in ALGOS])
 def test_bf16_and_fp32_agree_on_values_and_updates(algo, kwargs):
     fp32, bf16 = build(algo, kwargs, "fp32"), build(algo, kwargs, "bf16")
     copy_weights(fp32, bf16)
@@ -113,20 +113,21 @@ def test_bf16_and_fp32_agree_on_values_and_updates(algo, kwargs):
     values32, values16 = fp32.policy_value(obs), bf16.policy_value(obs)
     assert th.corrcoef(th.stack([values32, values16]))[0, 1] > 0.99
     th.testing.assert_close(values16, values32, atol=0.05 * values32.abs().max().item(), rtol=0)
-    # One gradient step on the same batch moves the weights the same way.
+    # Two gradient steps on the same batches (the TD3 family's actor moves on the second)
+    # move the critic and the actor the same way.
     start = [p.detach().clone() for p in fp32.policy.parameters()]
     data = dataset()
     for model in (fp32, bf16):
         th.manual_seed(0)
         np.random.seed(0)
-        model.learn_offline(data, gradient_steps=1, batch_size=256)
-    steps = [
-        th.cat(
-            [(p.detach() - s).flatten() for p, s in zip(m.policy.parameters(), start, strict=True)]
-        )
-        for m in (fp32, bf16)
-    ]
-    assert th.nn.functional.cosine_similarity(steps[0], steps[1], dim=0) > 0.95
+        model.learn_offline(data, gradient_steps=2, batch_size=256)
+    names = [name for name, _ in fp32.policy.named_parameters()]
+    params = [list(m.policy.parameters()) for m in (fp32, bf16)]
+    for part in ("actor", "critic"):
+        moved = [i for i, name in enumerate(names) if name.startswith(part)]
+        steps = [th.cat([(p[i].detach() - start[i]).flatten() for i in moved]) for p in params]
+        assert steps[0].norm() > 0, part
+        assert th.nn.functional.cosine_similarity(steps[0], steps[1], dim=0) > 0.95, part
 
 
 @pytest.mark.parametrize("algo, kwargs", ALGOS, ids=[a.__name__ for a, _ in ALGOS])
