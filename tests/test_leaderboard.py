@@ -512,6 +512,19 @@ def test_runner_skips_complete_resumes_partial_and_reports_failures(
         run_experiment(exp, out, groups=["nope"], echo=messages.append)
 
 
+def test_seed_selects_runs_and_an_unplanned_seed_is_an_error(tmp_path: Path, fake_c2) -> None:
+    exp = parse_experiment({**VALID, "methods": ["c2", "random"], "seeds": 3}, check_names=False)
+    out = tmp_path / "sweep"
+    results = run_experiment(exp, out, workers=2, seeds=[1], echo=lambda _: None)
+    assert sorted(r.spec.label for r in results) == [f"{HC}/c2/seed1", f"{HC}/random/seed1"]
+    assert not run_dir_for(out, "", HC, "c2", 0).exists()
+    with pytest.raises(
+        ValueError, match=r"seed\(s\) \[7\] not in the sweep; its seeds are \[0, 1, 2\]"
+    ):
+        run_experiment(exp, out, seeds=[1, 7], echo=lambda _: None)
+    assert not run_dir_for(out, "", HC, "c2", 2).exists()
+
+
 def test_cli_run_exit_status(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fake_c2) -> None:
     exp = tmp_path / "e.toml"
     exp.write_text(

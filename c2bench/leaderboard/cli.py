@@ -3,6 +3,7 @@
 ::
 
     c2 bench run EXPERIMENT_FILE --out DIR [--workers N] [--launcher local|ray] [--group G]...
+                 [--seed N]...
     c2 bench report DIR [--no-plots] [--strict] [--complete-only]
 
 ``c2 bench run`` runs every planned run of the experiment file (schema and layout in
@@ -59,6 +60,15 @@ def add_bench_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
         metavar="NAME",
         help="run only this group of the experiment file; repeatable",
     )
+    run.add_argument(
+        "--seed",
+        dest="seeds",
+        action="append",
+        type=int,
+        default=None,
+        metavar="N",
+        help="run only this seed (e.g. seed 0 of every method first); repeatable",
+    )
     run.set_defaults(func=_cmd_run)
     report = sub.add_parser("report", help="aggregate the runs under DIR into the leaderboard")
     report.add_argument("dir", type=Path, help="sweep directory (the --out of bench run)")
@@ -85,6 +95,8 @@ def _resume_hint(args: argparse.Namespace) -> str:
         argv += ["--launcher", args.launcher]
     for group in args.groups or ():
         argv += ["--group", group]
+    for seed in args.seeds or ():
+        argv += ["--seed", str(seed)]
     return shlex.join(argv)
 
 
@@ -104,6 +116,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             workers=args.workers,
             launcher=args.launcher,
             groups=args.groups,
+            seeds=args.seeds,
         )
     except RunLockedError as err:
         print(f"c2 bench run: error: {err}", file=sys.stderr)

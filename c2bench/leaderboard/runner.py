@@ -340,9 +340,11 @@ def run_experiment(
     launcher: str = "local",
     base_command: Sequence[str] | None = None,
     groups: Sequence[str] | None = None,
+    seeds: Sequence[int] | None = None,
     echo: Callable[[str], None] = print,
 ) -> list[RunResult]:
-    """Run every run of ``experiment`` (of ``groups`` only, if given) that is not complete.
+    """Run every run of ``experiment`` (of ``groups`` and ``seeds`` only, if given) that is not
+    complete.
 
     Writes ``out/experiment.json``, skips complete runs, resumes partial ones, and returns the
     results of the runs it executed (failures included: one failing run stops no other).
@@ -350,7 +352,7 @@ def run_experiment(
     Raises:
         RunLockedError: another process runs a sweep in ``out``.
         SweepInterrupted: SIGINT or SIGTERM arrived; the running runs were stopped.
-        ValueError: an unknown launcher or group.
+        ValueError: an unknown launcher or group, or a seed that none of the groups runs.
     """
     if launcher not in LAUNCHERS:
         raise ValueError(f"launcher {launcher!r} must be one of {LAUNCHERS}")
@@ -358,10 +360,20 @@ def run_experiment(
     unknown = sorted(set(groups or ()) - set(names))
     if unknown:
         raise ValueError(f"unknown group(s) {unknown}; the experiment has {names}")
+    planned = sorted(
+        {s for g in experiment.groups if not groups or g.name in groups for s in g.seeds}
+    )
+    unplanned = sorted(set(seeds or ()) - set(planned))
+    if unplanned:
+        raise ValueError(f"seed(s) {unplanned} not in the sweep; its seeds are {planned}")
     out = Path(out)
     with RunDirectory(out).lock():
         atomic_write_text(out / EXPERIMENT_JSON, json.dumps(experiment.to_dict(), indent=2) + "\n")
-        specs = [s for s in plan_runs(experiment, out) if not groups or s.group in groups]
+        specs = [
+            s
+            for s in plan_runs(experiment, out)
+            if (not groups or s.group in groups) and (not seeds or s.seed in seeds)
+        ]
         status = [run_status(spec.run_dir) for spec in specs]
         todo = [spec for spec, st in zip(specs, status, strict=True) if st != "complete"]
         counts = {s: status.count(s) for s in ("complete", "partial", "missing")}
