@@ -6,7 +6,8 @@ default design for ``--steps`` env steps (one gradient step per env step after
 torch thread. Each run ends with ``--eval-episodes`` deterministic episodes. Runs alternate
 precisions seed by seed, and each finished run is appended to ``--out`` (JSON lines), so an
 interrupted sweep keeps what it did and a rerun skips it. The table says whether every bf16
-final return lies within the fp32 seeds' range [min, max].
+final return lies within the fp32 seeds' range [min, max], and gives Welch's p-value of the
+difference of the means over seeds.
 
     nice -n 10 python benchmarks/precision_parity.py                     # 50k steps, 3 seeds
     python benchmarks/precision_parity.py --algos TD3 --seeds 0 1 --steps 20000
@@ -23,6 +24,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch as th
+from scipy.stats import ttest_ind
 from stable_baselines3.common.noise import NormalActionNoise
 
 import c2envs  # noqa: F401  (registers C2HalfCheetah-v0)
@@ -105,6 +107,9 @@ def report(rows: list[dict]) -> None:
                 f"{'':<15}bf16 within the fp32 range [{low:.0f}, {high:.0f}]: "
                 f"{'yes' if inside else 'no'} ({len(fp32)} fp32, {len(bf16)} bf16 seeds)"
             )
+            if min(len(fp32), len(bf16)) >= 2:
+                p_value = ttest_ind(bf16, fp32, equal_var=False).pvalue
+                print(f"{'':<15}bf16 vs fp32 means, Welch's t-test over seeds: p = {p_value:.2f}")
 
 
 def main(argv: list[str] | None = None) -> None:
