@@ -9,7 +9,7 @@ interrupted sweep keeps what it did and a rerun skips it. The table says whether
 final return lies within the fp32 seeds' range [min, max], and gives Welch's p-value of the
 difference of the means over seeds.
 
-    nice -n 10 python benchmarks/precision_parity.py                     # 50k steps, 3 seeds
+    nice -n 10 python benchmarks/precision_parity.py                     # 50k steps, 5 seeds
     python benchmarks/precision_parity.py --algos TD3 --seeds 0 1 --steps 20000
     python benchmarks/precision_parity.py --report                       # table only
 """
@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("--env", default="C2HalfCheetah-v0")
     parser.add_argument("--algos", nargs="+", default=list(ALGOS), choices=list(ALGOS))
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     parser.add_argument("--steps", type=int, default=50_000)
     parser.add_argument("--learning-starts", type=int, default=10_000)
     parser.add_argument("--eval-episodes", type=int, default=10)
