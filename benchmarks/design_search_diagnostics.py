@@ -28,9 +28,13 @@ import c2envs  # noqa: F401  (registers the C2 envs)
 from c2bench.leaderboard.reading import RunRecord, read_runs
 
 
+def optimised_designs(run: RunRecord) -> list[dict]:
+    return [d for d in run.designs if d["source"] == "optimized"]
+
+
 def run_diagnostics(run: RunRecord, low: np.ndarray, high: np.ndarray, tol: float) -> tuple:
     """(share of optimised coordinates on a bound, Spearman of surrogate vs eval return)."""
-    optimised = [d for d in run.designs if d["source"] == "optimized"]
+    optimised = optimised_designs(run)
     designs = np.array([list(d["morph"].values()) for d in optimised])
     on_bound = (np.abs(designs - low) <= tol) | (np.abs(designs - high) <= tol)
     scores = [d["surrogate"] for d in optimised]
@@ -53,7 +57,7 @@ def main(argv: list[str] | None = None) -> None:
     runs, _ = read_runs(args.root)
     by_table: dict[tuple[str, str], list[RunRecord]] = defaultdict(list)
     for run in runs:
-        optimised = [d for d in run.designs if d["source"] == "optimized"]
+        optimised = optimised_designs(run)
         if run.complete and optimised and all(d["surrogate"] is not None for d in optimised):
             by_table[(run.env_id, run.method)].append(run)
     print(

@@ -201,6 +201,7 @@ def plain_td3_rate(
     actor_t, q1_t, q2_t = (copy.deepcopy(m).requires_grad_(False) for m in (actor, q1, q2))
     actor_opt = th.optim.Adam(actor.parameters(), 3e-4, fused=True)
     critic_opt = th.optim.Adam([*q1.parameters(), *q2.parameters()], 3e-4, fused=True)
+    actor_params = list(actor.parameters())
     online = [p for m in (actor, q1, q2) for p in m.parameters()]
     target = [p for m in (actor_t, q1_t, q2_t) for p in m.parameters()]
     obs, next_obs = th.randn(2, 256, obs_dim, dtype=dtype)
@@ -219,7 +220,7 @@ def plain_td3_rate(
         if step % 2 == 0:
             actor_loss = -q1(th.cat([obs, actor(obs)], dim=1)).mean()
             actor_opt.zero_grad()
-            actor_loss.backward(inputs=list(actor.parameters()))
+            actor_loss.backward(inputs=actor_params)
             actor_opt.step()
             th._foreach_lerp_(target, online, 0.005)
     return steps / (time.perf_counter() - start)
