@@ -296,6 +296,14 @@ def test_ablation_claim_that_does_not_appear(tmp_path: Path) -> None:
     assert "**the paper's claim does not appear** (0 of 3" in table.ablation.sentence
 
 
+def test_an_ablation_with_one_method_so_far_says_so(tmp_path: Path) -> None:
+    # A sweep in progress: only one population type has runs, each with population evaluations.
+    _ablation_runs(tmp_path, {"c2_no_copy": [1.0, 2.0]})
+    (table,) = build_report(tmp_path).tables
+    assert table.ablation.methods["c2_no_copy"].score == {0: 2.0, 1: 3.0}
+    assert table.ablation.sentence.endswith("too few methods or iterations to compare.")
+
+
 # ----------------------------------------------------------------------------- problems
 def _problems_md(root: Path) -> str:
     md = (root / "LEADERBOARD.md").read_text()

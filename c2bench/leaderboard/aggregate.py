@@ -508,9 +508,10 @@ def ablation_sentence(ablation: AblationStats) -> str:
     checks = [c for c in ablation.claims if c.holds is not None]
     head = f"The paper: {spec.text}. Checked on {ablation_quantity(ablation)} (per seed):"
     if not checks:
+        scored = any(s.score for s in ablation.methods.values())
         missing = (
             " no population evaluation is recorded (run with `eval_population = true`)"
-            if spec.quantity == "population"
+            if spec.quantity == "population" and not scored
             else " too few methods or iterations to compare"
         )
         return f"{head}{missing}."
