@@ -2,7 +2,7 @@
 
 Usage: ``python benchmarks/quadruped_td3.py [--steps 15000] [--seeds 0 1 2] [--morph ...]
 [--env-kwargs '{"normalize_joint_velocities": true}'] [--actor-squash inward]
-[--noise normal|ou|held --noise-sigma 0.1 --noise-hold 20] [--eval-at 15000 ...]
+[--noise normal|ou|held --noise-sigma 0.1 --noise-hold 20] [--smoothness 1.0] [--eval-at 15000 ...]
 [--reference RETURN] [--save-dir DIR]``
 
 Trains stable-baselines3 TD3 (one torch thread, [256, 256] nets, 1000 random warm-up steps,
@@ -19,7 +19,10 @@ Options for the diagnosis: ``--noise ou`` / ``held`` (exploration noise correlat
 ``--noise-hold`` steps, stationary std ``--noise-sigma``); ``--actor-squash inward`` (the
 actor's ``tanh`` passes gradients that pull a saturated output back into the box
 unattenuated: :class:`c2algos.squash.InwardTanh`, the ``actor_squash`` option of
-c2algos' TD3 family, swapped into stock TD3 here); ``--eval-at`` (also evaluate after these step counts of
+c2algos' TD3 family, swapped into stock TD3 here); ``--smoothness LAMBDA`` (the temporal
+smoothness term of CAPS, Mysore et al. 2021: the actor minimises ``-Q1(s, pi(s)) / mean|Q1|
++ LAMBDA * ||pi(s) - pi(s')||``, with c2algos' TD3, which is SB3's with the same defaults);
+``--eval-at`` (also evaluate after these step counts of
 the same run); the env's observation options through ``--env-kwargs``.
 
 Findings (default design, 15k steps, best constant action 7950, walk 4026): stock TD3 returns
@@ -40,7 +43,7 @@ import time
 import gymnasium as gym
 import numpy as np
 import torch
-from stable_baselines3 import TD3
+from stable_baselines3 import TD3 as SB3TD3
 from stable_baselines3.common.noise import (
     ActionNoise,
     NormalActionNoise,
@@ -48,7 +51,9 @@ from stable_baselines3.common.noise import (
 )
 
 import c2envs  # noqa: F401  (registers the ids)
+from c2algos import TD3
 from c2algos.squash import InwardTanh
+from c2algos.td3 import ActorLoss
 from c2envs.quadruped import GAITS
 
 ENV_ID = "C2Quadruped-v0"
@@ -72,6 +77,34 @@ class HeldActionNoise(ActionNoise):
             self._value = self._rng.normal(0.0, self._sigma)
         self._count += 1
         return self._value
+
+
+class SmoothTD3(TD3):
+    """TD3 whose actor also pays for changing its action from one state to the next (CAPS's
+    temporal term, ``smoothness * ||pi(s) - pi(s')||``); the Q term is divided by ``mean|Q1|``
+    (as in TD3+BC) so that ``smoothness`` means the same at any return scale."""
+
+    def __init__(self, *args, smoothness: float, **kwargs) -> None:
+        self.smoothness = smoothness
+        super().__init__(*args, **kwargs)
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        # The actor loss sees only the batch's states: keep the batch the step sampled, whose
+        # next states the smoothness term needs.
+        sample = self.replay_buffer.sample
+
+        def sample_and_keep(*args, **kwargs):
+            self._batch = sample(*args, **kwargs)
+            return self._batch
+
+        self.replay_buffer.sample = sample_and_keep  # type: ignore[method-assign]
+
+    def actor_loss(self, observations, actions, q_data=None) -> ActorLoss:
+        pi = self.actor(observations)
+        q = self.critic.q1_forward(observations, pi)
+        change = (pi - self.actor(self._batch.next_observations)).norm(dim=1).mean()
+        return ActorLoss(-q.mean() / q.abs().mean().detach() + self.smoothness * change)
 
 
 def make_noise(kind: str, sigma: float, hold: int, seed: int) -> ActionNoise:
@@ -151,6 +184,12 @@ def main() -> None:
         default="tanh",
         help="inward: tanh forward, unattenuated gradient towards the inside of the box",
     )
+    parser.add_argument(
+        "--smoothness",
+        type=float,
+        default=0.0,
+        help="> 0: CAPS's temporal smoothness term with this weight (SmoothTD3)",
+    )
     parser.add_argument("--gamma", type=float, default=0.99)
     parser.add_argument("--learning-rate", type=float, default=1e-3)
     parser.add_argument(
@@ -185,15 +224,13 @@ def main() -> None:
         f"TD3: noise {args.noise} sigma {args.noise_sigma}"
         + (f" hold {args.noise_hold}" if args.noise != "normal" else "")
         + f", actor squash {args.actor_squash}, gamma {args.gamma}, lr {args.learning_rate}, "
-        f"env kwargs {args.env_kwargs}",
+        f"smoothness {args.smoothness}, env kwargs {args.env_kwargs}",
         flush=True,
     )
     returns = []
     for seed in args.seeds:
         start = time.perf_counter()
-        model = TD3(
-            "MlpPolicy",
-            gym.make(ENV_ID, **env_kwargs),
+        common = dict(
             learning_rate=args.learning_rate,
             gamma=args.gamma,
             learning_starts=1000,
@@ -201,7 +238,18 @@ def main() -> None:
             policy_kwargs={"net_arch": [256, 256]},
             seed=seed,
         )
-        if args.actor_squash == "inward":
+        env_train = gym.make(ENV_ID, **env_kwargs)
+        if args.smoothness > 0:
+            model = SmoothTD3(
+                "MlpPolicy",
+                env_train,
+                smoothness=args.smoothness,
+                actor_squash=args.actor_squash,
+                **common,
+            )
+        else:
+            model = SB3TD3("MlpPolicy", env_train, **common)
+        if args.actor_squash == "inward" and args.smoothness == 0:
             model.actor.mu[-1] = InwardTanh()
             model.actor_target.mu[-1] = InwardTanh()
         checkpoints = sorted({*(n for n in args.eval_at if n < args.steps), args.steps})
@@ -210,7 +258,7 @@ def main() -> None:
             model.learn(n - done_steps, reset_num_timesteps=done_steps == 0)
             done_steps = n
 
-            def policy(obs: np.ndarray, model: TD3 = model) -> np.ndarray:
+            def policy(obs: np.ndarray, model: SB3TD3 = model) -> np.ndarray:
                 return model.predict(obs, deterministic=True)[0]
 
             trace: dict = {}
