@@ -3,7 +3,7 @@
 Usage: ``python benchmarks/quadruped_td3.py [--steps 15000] [--seeds 0 1 2] [--morph ...]
 [--env-kwargs '{"normalize_joint_velocities": true}'] [--actor-squash inward]
 [--noise normal|ou|held --noise-sigma 0.1 --noise-hold 20] [--smoothness 1.0] [--eval-at 15000 ...]
-[--reference RETURN] [--save-dir DIR]``
+[--reference RETURN] [--save-dir DIR]``, or ``--neighbourhood '[[a0, a1, a2, a3], ...]'``
 
 Trains stable-baselines3 TD3 (one torch thread, [256, 256] nets, 1000 random warm-up steps,
 by default stock: Gaussian exploration noise 0.1, ``tanh`` actor) on one design (default: the
@@ -22,7 +22,8 @@ unattenuated: :class:`c2algos.squash.InwardTanh`, the ``actor_squash`` option of
 c2algos' TD3 family, swapped into stock TD3 here); ``--smoothness LAMBDA`` (the temporal
 smoothness term of CAPS, Mysore et al. 2021: the actor minimises ``-Q1(s, pi(s)) / mean|Q1|
 + LAMBDA * ||pi(s) - pi(s')||``, with c2algos' TD3, which is SB3's with the same defaults);
-``--eval-at`` (also evaluate after these step counts of
+``--neighbourhood`` (no training: how sharp the return's peak is around each
+given constant action; held perturbations of sd 0.1, each for one episode); ``--eval-at`` (also evaluate after these step counts of
 the same run); the env's observation options through ``--env-kwargs``.
 
 Findings (default design, 15k steps, best constant action 7950, walk 4026): stock TD3 returns
@@ -30,8 +31,11 @@ Findings (default design, 15k steps, best constant action 7950, walk 4026): stoc
 actions is 0 at the median step, so the actor stops following the critic; 84 % of its input
 sensitivity comes from the unscaled hip velocities). ``--env-kwargs
 '{"normalize_joint_velocities": true}' --actor-squash inward`` is the best setting found:
-7246 / 6341 / 6841, still below the best constant action; the numbers and what did not help
-are in the env's docstring (Action Space).
+7246 / 6341 / 6841, still below the best constant action; with ``--smoothness 1`` on top, each
+actor is one constant action, 6987 / 7312 / 7333, at gaits whose neighbourhood is broad, while
+the best constant action is a narrow peak (``--neighbourhood``: held perturbations of sd 0.1 keep
+47 % of its return, 66-70 % of the TD3 gaits'). The numbers and what did not help are in the
+env's docstring (Action Space).
 """
 
 from __future__ import annotations
@@ -169,6 +173,20 @@ def best_constant_action(
     return best, float(np.mean([r for r, _ in results])), float(np.mean([x for _, x in results]))
 
 
+def neighbourhood(env: gym.Env, action: np.ndarray, n: int = 48, sd: float = 0.1) -> str:
+    """The return of a constant ``action`` and of ``n`` Gaussian perturbations of it, each held
+    for one episode: a narrow peak loses much of its return under small perturbations."""
+    ret = float(np.mean([episode(env, lambda o: action, seed=100 + k)[0] for k in range(3)]))
+    rng = np.random.default_rng(0)
+    perturbed = np.clip(action + rng.normal(0.0, sd, (n, 4)), -1, 1)
+    rets = np.array([episode(env, lambda o, a=a: a, seed=0)[0] for a in perturbed])
+    return (
+        f"{np.round(action, 2)}: return {ret:.0f}; {n} held perturbations (sd {sd}): mean "
+        f"{rets.mean():.0f} ({rets.mean() / ret:.0%}), median {np.median(rets):.0f}, best "
+        f"{rets.max():.0f} at {np.round(perturbed[rets.argmax()], 2)}"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=15_000)
@@ -202,10 +220,20 @@ def main() -> None:
         "--eval-at", type=int, nargs="*", default=[], help="also evaluate after these steps"
     )
     parser.add_argument("--save-dir", default=None, help="save each seed's model here")
+    parser.add_argument(
+        "--neighbourhood",
+        type=json.loads,
+        default=None,
+        help="JSON list of constant actions: print the return around each, train nothing",
+    )
     args = parser.parse_args()
     torch.set_num_threads(1)
     env_kwargs = {"morph": args.morph, **args.env_kwargs}
     env = gym.make(ENV_ID, **env_kwargs)
+    if args.neighbourhood is not None:
+        for action in args.neighbourhood:
+            print(neighbourhood(env, np.asarray(action, dtype=np.float64)), flush=True)
+        return
 
     if args.reference is None:
         start = time.perf_counter()
