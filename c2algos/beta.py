@@ -52,6 +52,16 @@ The rules (:data:`RULES`, the registry that configuration code validates against
     return), i.e. ``dbeta = T * (Kp * (ema - R_target) + Kd * max(0, ema - R))``; beta is clipped
     to ``[beta_min, beta_max]`` (Zhao: ``[0, beta_max]``, the default ``beta_min``). Gains as
     ``"paper"``.
+``"official"``
+    The official C2 code's reading of Eq. 13: its two terms added to the fixed base
+    ``beta_init`` instead of accumulated, ``beta = beta_init + Kp * (R_current - R_target) +
+    Kd * max(0, R_last - R_current)`` (the derivative term 0 on the first update), in absolute
+    return units with an explicit ``target_return`` (the code's HalfCheetah setting:
+    ``R_target`` = 10000 with the paper's gains, so beta is about 0.1-0.37 at returns of
+    0-9000). The code recomputes it at every gradient step from the latest two episodes' returns,
+    which is the same as once per episode; it never clips, and beta < 0 would reward moving away
+    from the data, so here it is clipped to ``[beta_min, beta_max]`` as in the other rules.
+    Gains as ``"paper"``.
 ``"fixed"``
     beta never moves (the paper's "Fixed Term" ablation); returns are still recorded.
 """
@@ -67,12 +77,18 @@ RULES: dict[str, str] = {
     "relative": "Eq. 13's terms in units of the design's own returns, tanh-bounded (default)",
     "paper": "Eq. 13 as written: beta accumulates Kp (R - R_target) + Kd max(0, R_last - R)",
     "zhao": "Zhao et al. 2022: normalised returns, moving average, step x episode length",
+    "official": "the official C2 code: Eq. 13's terms added to the fixed base beta_init",
     "fixed": "beta never moves (the paper's fixed BC term ablation)",
 }
 # Rules that compare returns with a hand-set target_return.
-_TARGET_RULES = ("paper", "zhao")
+_TARGET_RULES = ("paper", "zhao", "official")
 # Default (Kp, Kd) of each rule: dimensionless for "relative", per return unit otherwise.
-_DEFAULT_GAINS = {"relative": (0.25, 0.3), "paper": (3e-5, 8e-5), "zhao": (3e-5, 8e-5)}
+_DEFAULT_GAINS = {
+    "relative": (0.25, 0.3),
+    "paper": (3e-5, 8e-5),
+    "zhao": (3e-5, 8e-5),
+    "official": (3e-5, 8e-5),
+}
 # Constructor arguments, as stored by state_dict().
 _CONFIG_KEYS = (
     "kp",
@@ -95,12 +111,13 @@ class BetaController:
 
     Args:
         kp: proportional gain ``Kp`` (>= 0); None: the rule's default (``"relative"`` 0.25,
-            dimensionless; ``"paper"``/``"zhao"`` 3e-5 per return unit, the paper's).
+            dimensionless; ``"paper"``/``"zhao"``/``"official"`` 3e-5 per return unit, the
+            paper's).
         kd: derivative gain ``Kd`` (>= 0); None: the rule's default (0.3; the paper's 8e-5).
-        target_return: ``R_target`` in the env's return units, required by ``"paper"`` and
-            ``"zhao"`` and unused by ``"relative"`` and ``"fixed"``.
-        beta_init: initial beta (the fixed base of ``"relative"``), in ``[beta_min, beta_max]``;
-            0.4 as the population's alpha.
+        target_return: ``R_target`` in the env's return units, required by ``"paper"``,
+            ``"zhao"`` and ``"official"``, unused by ``"relative"`` and ``"fixed"``.
+        beta_init: initial beta (the fixed base of ``"relative"`` and ``"official"``), in
+            ``[beta_min, beta_max]``; 0.4 as the population's alpha.
         beta_min: lower clip of beta.
         beta_max: upper clip of beta.
         rule: a key of :data:`RULES` (see the module docstring); ``"relative"`` by default.
@@ -192,11 +209,13 @@ class BetaController:
             raise ValueError(f"episode_return must be a finite number, got {episode_return}")
         if self.rule == "relative":
             self._relative(episode_return)
-        elif self.rule == "paper":
+        elif self.rule in ("paper", "official"):
             derivative = (
                 0.0 if self.last_return is None else max(0.0, self.last_return - episode_return)
             )
-            self.beta += self.kp * (episode_return - self.target_return) + self.kd * derivative
+            step = self.kp * (episode_return - self.target_return) + self.kd * derivative
+            # Eq. 13 accumulates the step; the official code adds it to the fixed base.
+            self.beta = (self.beta if self.rule == "paper" else self.beta_init) + step
         elif self.rule == "zhao":
             ema = episode_return if self.reference is None else self.reference
             scale = self.return_scale

@@ -45,7 +45,21 @@ def test_paper_rule_sign_beta_grows_above_target():
     assert c.update(-1100.0) == pytest.approx(0.4 - 3e-5 * 1000)
 
 
-@pytest.mark.parametrize("rule", ["paper", "zhao"])
+def test_official_rule_adds_the_terms_to_the_fixed_base():
+    # The official C2 code's HalfCheetah setting: R_target 10000, the paper's gains.
+    c = BetaController(target_return=10_000.0, rule="official")
+    betas = run(c, [5000.0, 4000.0, 4000.0, 9000.0, -10_000.0])
+    # 5000: 0.4 - 0.15; 4000: 0.4 - 0.18 + 8e-5 * 1000 (a drop); 4000 again: no drop, and no
+    # accumulation (Eq. 13 would be at 0.25 + 0.30 - 0.36 = 0.19 by now); 9000: 0.37;
+    # -10000: 0.4 - 0.6 + 8e-5 * 19000 = 1.32 -> clipped to 1.
+    assert betas == pytest.approx([0.25, 0.30, 0.22, 0.37, 1.0])
+    paper = run(BetaController(target_return=10_000.0, rule="paper"), [5000.0, 4000.0])
+    assert paper == pytest.approx([0.25, 0.25 - 0.18 + 0.08])  # Eq. 13 accumulates
+    low = BetaController(target_return=10_000.0, rule="official", kd=0.0)
+    assert low.update(-10_000.0) == 0.0  # 0.4 - 0.6, clipped at beta_min
+
+
+@pytest.mark.parametrize("rule", ["paper", "zhao", "official"])
 def test_target_rules_require_a_target(rule):
     with pytest.raises(ValueError, match="target_return"):
         BetaController(rule=rule)
@@ -144,7 +158,7 @@ def test_fixed_rule_never_moves():
 @pytest.mark.parametrize(
     "kwargs, name",
     [
-        (dict(rule="official"), "rule"),
+        (dict(rule="nonsense"), "rule"),
         (dict(beta_min=0.6, beta_max=0.5, beta_init=0.55), "beta_min"),
         (dict(kp=-1e-5), "kp"),
         (dict(kd=-1e-5), "kd"),

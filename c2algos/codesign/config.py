@@ -166,7 +166,9 @@ class RunConfig:
     beta_min: float = hp(0.0, "lower clip of beta", low=0.0)
     beta_max: float = hp(1.0, "upper clip of beta", low=0.0)
     beta_target_return: float = hp(
-        5000.0, "R_target of Eq. 13 (rule 'paper'), in return units", kind=float
+        5000.0,
+        "R_target of Eq. 13 (rules 'paper', 'zhao', 'official'), in return units",
+        kind=float,
     )
     # --- design search (Eq. 10 and the Bayesian optimisation)
     search_sampler: str = hp("gp-ucb", "sampler of the 'bo' search", choices=_samplers)
