@@ -300,7 +300,17 @@ def test_shipped_experiments_validate_against_the_registries() -> None:
     assert tenth["quadruped"].envs == (QUAD,) and len(tenth["quadruped"].seeds) == 3
     for group in tenth.values():
         assert group.profile == "tenth" and group.methods == ("c2", "coadapt_tb", "random")
-    ablations = {g.name: g for g in load_experiment(EXPERIMENTS / "ablations.toml").groups}
+    groups = {g.name: g for g in load_experiment(EXPERIMENTS / "ablations.toml").groups}
+    # The beta-rule control repeats the initialisation protocol with only the rule changed.
+    control = groups.pop("beta_official")
+    assert control.ablation is None and control.methods == ("c2",) and len(control.seeds) == 3
+    assert control.config_overrides("c2") == {
+        **groups["initialisation"].config_overrides("c2"),
+        "beta_rule": "official",
+        "beta_target_return": 10000.0,
+    }
+    assert control.env_kwargs == groups["initialisation"].env_kwargs
+    ablations = groups
     assert {g.ablation for g in ablations.values()} == set(PAPER_ABLATIONS)
     for group in ablations.values():
         spec = PAPER_ABLATIONS[group.ablation]
