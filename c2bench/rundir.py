@@ -20,7 +20,8 @@
 =============================  ==========================================================
 
 Every file is written through a temp file and a rename, so a kill -9 leaves either the old or
-the new version. A checkpoint records how many table rows and which episode chunks (with their
+the new version. Keeping the previous checkpoint takes two renames (``state.pt`` and its hash
+file); resuming completes a rotation that a kill cut between them. A checkpoint records how many table rows and which episode chunks (with their
 SHA-256) it covers; resuming truncates the tables to that, verifies the chunks, and falls back
 to the previous checkpoint when the newest fails its hash.
 
@@ -314,10 +315,22 @@ class RunDirectory:
         th.save({"state": state, "coverage": coverage}, buffer)
         data = buffer.getvalue()
         if self._verified_bytes(self.checkpoint) is not None:
+            # Two renames, not one: a kill between them is repaired by _finish_rotation.
             for suffix in ("", ".sha256"):
                 os.replace(f"{self.checkpoint}{suffix}", f"{self.previous_checkpoint}{suffix}")
         atomic_write_bytes(self.checkpoint, data)
         atomic_write_text(Path(f"{self.checkpoint}.sha256"), _sha256(data) + "\n")
+
+    def _finish_rotation(self) -> None:
+        """Complete a rotation that a kill cut between its two renames: ``state.pt`` already
+        moved to ``state.prev.pt``, its hash file still ``state.pt.sha256``. Then the previous
+        checkpoint is the newest, and its hash moves beside it."""
+        digest = Path(f"{self.checkpoint}.sha256")
+        if self.checkpoint.exists() or not digest.exists() or not self.previous_checkpoint.exists():
+            return
+        data = self.previous_checkpoint.read_bytes()
+        if _sha256(data) == digest.read_text().strip():
+            os.replace(digest, f"{self.previous_checkpoint}.sha256")
 
     @staticmethod
     def _verified_bytes(path: Path) -> bytes | None:
@@ -337,6 +350,7 @@ class RunDirectory:
         """
         import torch as th
 
+        self._finish_rotation()
         candidates = [p for p in (self.checkpoint, self.previous_checkpoint) if p.exists()]
         if not candidates:
             return None

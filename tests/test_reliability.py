@@ -143,6 +143,22 @@ def test_a_damaged_checkpoint_falls_back_to_the_previous_one(
     same_results(out, reference)
 
 
+def test_a_kill_between_the_renames_of_a_checkpoint_rotation_resumes(
+    tmp_path, monkeypatch, reference
+):
+    # Seen in CI under load: a SIGKILL after state.pt had moved to state.prev.pt but before its
+    # hash file followed left state.prev.pt with the older hash, and no checkpoint verified.
+    out = tmp_path / "run"
+    kill_at_checkpoint(monkeypatch, 5)
+    with pytest.raises(SystemExit):
+        run_codesign(config(), out, progress=False)
+    monkeypatch.undo()
+    checkpoints = out / "checkpoints"
+    os.replace(checkpoints / "state.pt", checkpoints / "state.prev.pt")  # the first rename only
+    run_codesign(config(), out, resume=True, progress=False)
+    same_results(out, reference)
+
+
 def test_unusable_checkpoints_and_damaged_tables_stop_with_one_line(tmp_path, monkeypatch, capsys):
     out = tmp_path / "run"
     kill_at_checkpoint(monkeypatch, 4)
