@@ -7,7 +7,7 @@
 ``optuna.journal``             the Optuna studies (``optuna-dashboard optuna.journal``)
 ``logs/session-K/``            SB3 logger output (CSV, TensorBoard when installed) per launch
 ``checkpoints/state.pt``       the loop's state (tensors and plain values) and what it covers
-``checkpoints/state.pt.sha256``  its SHA-256, written after it
+``checkpoints/state.pt.sha256``  its SHA-256, written before it
 ``checkpoints/state.prev.pt``  the previous good checkpoint (and its ``.sha256``)
 ``checkpoints/episodes/``      one ``.npz`` of transitions per training episode
 ``policies/iteration-NNN.zip``  the SB3 individual policy after each design iteration
@@ -308,7 +308,8 @@ class RunDirectory:
     # ------------------------------------------------------------------ checkpoints
     def save_checkpoint(self, state: dict[str, Any], coverage: dict[str, Any]) -> None:
         """Write ``state`` and what it ``covers`` (table rows, chunk manifest); keep the
-        previous good checkpoint; the hash file is written after the checkpoint."""
+        previous good checkpoint. The hash file is written before the checkpoint, so a kill
+        between the two leaves a hash with no file (no checkpoint), never an unhashed file."""
         import torch as th  # here, so that reading tables (the leaderboard) needs no torch
 
         buffer = io.BytesIO()
@@ -318,8 +319,8 @@ class RunDirectory:
             # Two renames, not one: a kill between them is repaired by _finish_rotation.
             for suffix in ("", ".sha256"):
                 os.replace(f"{self.checkpoint}{suffix}", f"{self.previous_checkpoint}{suffix}")
-        atomic_write_bytes(self.checkpoint, data)
         atomic_write_text(Path(f"{self.checkpoint}.sha256"), _sha256(data) + "\n")
+        atomic_write_bytes(self.checkpoint, data)
 
     def _finish_rotation(self) -> None:
         """Complete a rotation that a kill cut between its two renames: ``state.pt`` already

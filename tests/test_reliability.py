@@ -18,6 +18,7 @@ import torch as th
 
 import c2envs  # noqa: F401
 from c2bench import CoDesignRun, RunDirectory, resolve_config, run_codesign
+from c2bench import rundir as rundir_module
 from c2bench.cli import main as c2_main
 from c2bench.rundir import RunDataError
 
@@ -155,6 +156,28 @@ def test_a_kill_between_the_renames_of_a_checkpoint_rotation_resumes(
     monkeypatch.undo()
     checkpoints = out / "checkpoints"
     os.replace(checkpoints / "state.pt", checkpoints / "state.prev.pt")  # the first rename only
+    run_codesign(config(), out, resume=True, progress=False)
+    same_results(out, reference)
+
+
+def test_a_kill_inside_the_first_checkpoint_write_starts_over(tmp_path, monkeypatch, reference):
+    # Die after the first of the first checkpoint's two files: with the checkpoint written
+    # before its hash, that left an unhashed state.pt and --resume refused the run.
+    out = tmp_path / "run"
+    writes = {"n": 0}
+    original = rundir_module.atomic_write_bytes
+
+    def write(path, data):
+        if path.parent.name == "checkpoints" and path.name.startswith("state.pt"):
+            writes["n"] += 1
+            if writes["n"] == 2:
+                raise SystemExit("killed")
+        original(path, data)
+
+    monkeypatch.setattr(rundir_module, "atomic_write_bytes", write)
+    with pytest.raises(SystemExit):
+        run_codesign(config(), out, progress=False)
+    monkeypatch.undo()
     run_codesign(config(), out, resume=True, progress=False)
     same_results(out, reference)
 
