@@ -2,8 +2,8 @@
 
 Usage: ``python benchmarks/quadruped_td3.py [--steps 15000] [--seeds 0 1 2] [--morph ...]
 [--env-kwargs '{"normalize_joint_velocities": true}'] [--actor-squash inward]
-[--noise normal|ou|held --noise-sigma 0.1 --noise-hold 20] [--smoothness 1.0] [--eval-at 15000 ...]
-[--reference RETURN] [--save-dir DIR]``, or ``--neighbourhood '[[a0, a1, a2, a3], ...]'``
+[--noise normal|ou|held --noise-sigma 0.1 --noise-hold 20] [--smoothness 1.0]
+[--eval-at 15000 ...] [--reference RETURN] [--save-dir DIR]``, or ``--neighbourhood '[[a0, a1, a2, a3], ...]'``
 
 Trains stable-baselines3 TD3 (one torch thread, [256, 256] nets, 1000 random warm-up steps,
 by default stock: Gaussian exploration noise 0.1, ``tanh`` actor) on one design (default: the
@@ -22,9 +22,10 @@ unattenuated: :class:`c2algos.squash.InwardTanh`, the ``actor_squash`` option of
 c2algos' TD3 family, swapped into stock TD3 here); ``--smoothness LAMBDA`` (the temporal
 smoothness term of CAPS, Mysore et al. 2021: the actor minimises ``-Q1(s, pi(s)) / mean|Q1|
 + LAMBDA * ||pi(s) - pi(s')||``, with c2algos' TD3, which is SB3's with the same defaults);
-``--neighbourhood`` (no training: how sharp the return's peak is around each
-given constant action; held perturbations of sd 0.1, each for one episode); ``--eval-at`` (also evaluate after these step counts of
-the same run); the env's observation options through ``--env-kwargs``.
+``--neighbourhood`` (no training: how sharp the return's peak is around each given constant
+action; held perturbations of sd 0.1, each for one episode); ``--eval-at`` (also evaluate
+after these step counts of the same run); the env's observation options through
+``--env-kwargs``.
 
 Findings (default design, 15k steps, best constant action 7950, walk 4026): stock TD3 returns
 5898 / 4274 / 3808 (seeds 0-2) with a saturated actor (``tanh``'s derivative at the policy's

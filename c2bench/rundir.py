@@ -21,9 +21,10 @@
 
 Every file is written through a temp file and a rename, so a kill -9 leaves either the old or
 the new version. Keeping the previous checkpoint takes two renames (``state.pt`` and its hash
-file); resuming completes a rotation that a kill cut between them. A checkpoint records how many table rows and which episode chunks (with their
-SHA-256) it covers; resuming truncates the tables to that, verifies the chunks, and falls back
-to the previous checkpoint when the newest fails its hash.
+file); resuming completes a rotation that a kill cut between them. A checkpoint records how
+many table rows and which episode chunks (with their SHA-256) it covers; resuming truncates the
+tables to that, verifies the chunks, and falls back to the previous checkpoint when the newest
+fails its hash.
 
 Trust: checkpoints are read with ``torch.load(weights_only=True)``, which executes no code, but
 ``best_individual.zip`` is an SB3 zip whose loading unpickles Python objects. Load models only

@@ -276,15 +276,14 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     random perturbations (sd 0.1) of each constant action for an episode (``--neighbourhood``):
     around the search's optimum they return 3716 on average (47 % of it), around the three TD3
     actions (rounded to 0.01) 4692-4828 (66-70 %), and the best perturbation of a TD3 action
-    reaches 7189-7747. Gradient ascent on
-    the critic from a random start, TD3's way, finds a broad local optimum; the narrow peak
-    took a global search of about 100 episodes. Against the classic gaits of :data:`GAITS`
-    (default design, ``benchmarks/quadruped_fidelity.py``: walk 4030, pace 3051, bound 2806,
-    trot 847) trained policies do win: the best setting and the smoothness term 1.6-1.8x the
-    walk on every seed (stock TD3 1.47x / 1.06x / 0.95x); in the ``tenth``
-    sweep the C2 individual after its 30 episodes on the default design 4705 / 5291 / 4989
-    (seeds 0-2, its design iteration 0); after a ``quick`` run's 4 episodes (one by the
-    population, three its own) 4050 / 637 / 5102, too few to learn a gait reliably.
+    reaches 7189-7747. Gradient ascent on the critic from a random start, TD3's way, finds a
+    broad local optimum; the narrow peak took a global search of about 100 episodes. Against
+    the classic gaits of :data:`GAITS` (default design, ``benchmarks/quadruped_fidelity.py``:
+    walk 4030, pace 3051, bound 2806, trot 847) trained policies do win: the best setting and
+    the smoothness term 1.6-1.8x the walk on every seed (stock TD3 1.47x / 1.06x / 0.95x); in
+    the ``tenth`` sweep the C2 individual after its 30 episodes on the default design 4705 /
+    5291 / 4989 (seeds 0-2, its design iteration 0); after a ``quick`` run's 4 episodes (one by
+    the population, three its own) 4050 / 637 / 5102, too few to learn a gait reliably.
 
     | Num | Action | Leg |
     |-----|--------|-----|
