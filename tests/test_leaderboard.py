@@ -266,6 +266,38 @@ def test_groups_merge_the_top_level_defaults() -> None:
     assert Experiment.from_dict(json.loads(json.dumps(exp.to_dict()))) == exp
 
 
+def test_reference_group() -> None:
+    base = {"name": "r", "profile": "smoke", "envs": [HC], "seeds": 2}
+    groups = {"base": {"methods": ["c2", "random"]}, "change": {"methods": ["c2"]}}
+    exp = parse_experiment(
+        {**base, "groups": {**groups, "change": {"methods": ["c2"], "reference_group": "base"}}},
+        check_names=False,
+    )
+    own, change = exp.groups
+    assert own.reference_group is None and change.reference_group == "base"
+    assert change.compare == (("c2", "base/c2"), ("c2", "base/random"))  # each against each
+    assert Experiment.from_dict(json.loads(json.dumps(exp.to_dict()))) == exp
+    picked = parse_experiment(
+        {**base, "groups": {**groups, "change": {"methods": ["c2"], "reference_group": "base",
+                                                 "compare": [["c2", "base/random"]]}}},
+        check_names=False,
+    )  # fmt: skip
+    assert picked.groups[1].compare == (("c2", "base/random"),)
+    for bad, match in [
+        ({"reference_group": "change"}, "must name another group: one of \\['base'\\]"),
+        ({"reference_group": "nowhere"}, "reference_group"),
+        ({"reference_group": 3}, "reference_group"),
+        ({"reference_group": "base", "compare": [["c2", "base/c2_single"]]}, "compare"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            parse_experiment(
+                {**base, "groups": {**groups, "change": {"methods": ["c2"], **bad}}},
+                check_names=False,
+            )
+    with pytest.raises(ValueError, match="unknown key.*reference_group"):  # groups only
+        parse_experiment({**VALID, "reference_group": "base"}, check_names=False)
+
+
 def test_yaml_experiment_and_bad_suffix(tmp_path: Path) -> None:
     path = tmp_path / "e.yaml"
     path.write_text(
@@ -310,6 +342,8 @@ def test_shipped_experiments_validate_against_the_registries() -> None:
         "beta_target_return": 10000.0,
     }
     assert control.env_kwargs == groups["initialisation"].env_kwargs
+    assert control.reference_group == "initialisation"  # its report sets the two side by side
+    assert ("c2", "initialisation/c2_direct_copy") in control.compare
     ablations = groups
     assert {g.ablation for g in ablations.values()} == set(PAPER_ABLATIONS)
     for group in ablations.values():

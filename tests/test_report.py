@@ -304,6 +304,41 @@ def test_an_ablation_with_one_method_so_far_says_so(tmp_path: Path) -> None:
     assert table.ablation.sentence.endswith("too few methods or iterations to compare.")
 
 
+def test_a_reference_group_sets_its_runs_beside_the_group_it_repeats(tmp_path: Path) -> None:
+    # `change` repeats `base`'s protocol with one setting changed: its table holds base's runs
+    # as base/METHOD, and the p-values compare it with them.
+    write_experiment(
+        tmp_path,
+        {"name": "r", "profile": "smoke", "envs": [HC], "seeds": 2,
+         "groups": {"base": {"methods": ["c2", "random"]},
+                    "change": {"methods": ["c2"], "reference_group": "base"}}},
+    )  # fmt: skip
+    scores = {
+        ("base", "c2"): [1.0, 2.0],
+        ("base", "random"): [5.0, 6.0],
+        ("change", "c2"): [7.0, 9.0],
+    }
+    for (group, method), per_seed in scores.items():
+        for seed, score in enumerate(per_seed):
+            rule = {"beta_rule": "official"} if group == "change" else {}
+            write_run(
+                run_dir_for(tmp_path, group, HC, method, seed), HC, method, seed,
+                [0.0, 0.0, score, score], config=rule,
+            )  # fmt: skip
+    base, change = build_report(tmp_path).tables
+    assert set(base.methods) == {"c2", "random"}  # the reference group's own table is unchanged
+    assert list(change.methods) == ["c2", "base/c2", "base/random"]
+    assert change.methods["base/random"].seed_means == base.methods["random"].seed_means
+    assert change.methods["c2"].later.mean == pytest.approx(8.0)
+    p = {(c.a, c.b): c.p_later for c in change.comparisons}
+    assert p[("c2", "base/c2")] == pytest.approx(
+        sps.ttest_ind([7.0, 9.0], [1.0, 2.0], equal_var=False).pvalue
+    )
+    assert set(p) == {("c2", "base/c2"), ("c2", "base/random")}
+    assert any(line.startswith('`beta_rule`: c2 "official"') for line in change.settings)
+    assert len(build_report(tmp_path).runs) == 6  # the runs list has each run once
+
+
 # ----------------------------------------------------------------------------- problems
 def _problems_md(root: Path) -> str:
     md = (root / "LEADERBOARD.md").read_text()

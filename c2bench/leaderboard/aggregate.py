@@ -1,8 +1,10 @@
 """Aggregating checked runs into the leaderboard's tables: no file I/O, no drawing.
 
 A *table* holds the runs of one group and env at one budget (runs at different budgets are
-never pooled: :mod:`~c2bench.leaderboard.reading` flags them). Design iterations are
-0-based, as in ``designs.jsonl``; the paper's ``#k`` is our iteration ``k - 1``.
+never pooled: :mod:`~c2bench.leaderboard.reading` flags them), and, for a group with a
+``reference_group``, that group's runs of the same env and budget as methods ``GROUP/METHOD``
+(:func:`reference_runs`). Design iterations are 0-based, as in ``designs.jsonl``; the paper's
+``#k`` is our iteration ``k - 1``.
 
 Statistics (see :mod:`~c2bench.leaderboard.stats`):
 
@@ -35,7 +37,7 @@ import hashlib
 import json
 from collections import defaultdict
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -652,6 +654,19 @@ def build_table(
     )
 
 
+def reference_runs(group: str, env_id: str, budget_key: str, runs: list[RunRecord]) -> list:
+    """The runs of ``group`` on ``env_id`` at ``budget_key``, their methods named ``GROUP/M``.
+
+    They join the tables of a group that names ``group`` as its ``reference_group``: the
+    group repeats that protocol with one change, and its methods are set beside these.
+    """
+    return [
+        replace(run, config={**run.config, "method": f"{group}/{run.method}"})
+        for run in runs
+        if run.group == group and run.env_id == env_id and run.budget_key() == budget_key
+    ]
+
+
 def build_report(root: Path, complete_only: bool = False) -> Report:
     """Read and check every run under ``root`` and compute the leaderboard.
 
@@ -677,6 +692,13 @@ def build_report(root: Path, complete_only: bool = False) -> Report:
     for (group_name, env_id), budgets in table_keys.items():
         group = groups.get(group_name)
         preferred = list(group.methods) if group else list(PAPER_METHOD_NAMES)
+        if group and group.reference_group:
+            reference = groups[group.reference_group]
+            preferred += [f"{reference.name}/{m}" for m in reference.methods]
+            budgets = {
+                key: own + reference_runs(reference.name, env_id, key, runs)
+                for key, own in budgets.items()
+            }
         variants = _variants(list(budgets))
         for budget_key, table_runs in budgets.items():
             tables.append(

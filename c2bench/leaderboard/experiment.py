@@ -24,6 +24,10 @@ ablation          no        ``population``, ``initialisation`` or ``networks``: 
                             that ablation of the paper (:data:`~c2bench.leaderboard.paper_table.
                             PAPER_ABLATIONS`) and the report draws its figure
 description       no        (groups only) one line shown in the report
+reference_group   no        (groups only) the name of another group whose protocol this group
+                            repeats with one change: that group's runs of the same env and
+                            budget join this group's tables as ``GROUP/METHOD``, and the default
+                            pairs compare each method here with each method there
 ================  ========  =====================================================================
 
 Values of ``overrides``, ``method_overrides`` and ``env_kwargs`` are numbers, booleans,
@@ -76,6 +80,7 @@ RUN_KEYS = (
 )
 _REQUIRED_RUN_KEYS = ("profile", "envs", "methods", "seeds")
 _TOP_KEYS = ("name", "description", "groups")
+_GROUP_ONLY_KEYS = ("description", "reference_group")
 _MERGED_TABLES = ("overrides", "env_kwargs")
 _GROUP_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
@@ -102,6 +107,7 @@ class Group:
     compare: tuple[tuple[str, str], ...] = ()
     ablation: str | None = None
     description: str = ""
+    reference_group: str | None = None
 
     def config_overrides(self, method: str) -> dict[str, Any]:
         """The config keys of ``method``'s runs: the group's, then the method's own."""
@@ -133,8 +139,8 @@ class Experiment:
         head = {"name": self.name, "description": self.description}
         if not self.grouped:
             (only,) = groups
-            only.pop("name")
-            only.pop("description")
+            for key in ("name", *_GROUP_ONLY_KEYS):
+                only.pop(key)
             return {**head, **only}
         return {**head, "groups": {g.pop("name"): g for g in groups}}
 
@@ -260,12 +266,22 @@ def parse_experiment(
                 raise ValueError(f"{where}: a group name is letters, digits, '_', '-' or '.'")
             if not isinstance(table, Mapping):
                 raise ValueError(f"{where}: expected a table of run keys")
-            extra = sorted(set(table) - set(RUN_KEYS) - {"description"})
+            extra = sorted(set(table) - set(RUN_KEYS) - set(_GROUP_ONLY_KEYS))
             if extra:
                 raise ValueError(
-                    f"{where}: unknown key(s) {extra}; allowed: {[*RUN_KEYS, 'description']}"
+                    f"{where}: unknown key(s) {extra}; allowed: {[*RUN_KEYS, *_GROUP_ONLY_KEYS]}"
                 )
-            groups.append(_parse_group(name, _merge(defaults, table), where, check_names))
+            reference = _reference_group(name, table.get("reference_group"), tables, where)
+            groups.append(
+                _parse_group(
+                    name,
+                    _merge(defaults, table),
+                    where,
+                    check_names,
+                    reference=reference,
+                    reference_methods=_methods_of(reference, defaults, tables),
+                )
+            )
     return Experiment(
         name=data["name"].strip(),
         description=str(data.get("description", "")).strip(),
@@ -288,7 +304,35 @@ def _merge(defaults: Mapping[str, Any], table: Mapping[str, Any]) -> dict[str, A
     return merged
 
 
-def _parse_group(name: str, data: Mapping[str, Any], where: str, check_names: bool) -> Group:
+def _reference_group(name: str, value: Any, tables: Mapping[str, Any], where: str) -> str | None:
+    if value is None:  # experiment.json writes the field for every group
+        return None
+    if not isinstance(value, str) or value == name or value not in tables:
+        others = sorted(t for t in tables if t != name)
+        raise ValueError(
+            f"{where}: key 'reference_group': {value!r} must name another group: one of {others}"
+        )
+    return value
+
+
+def _methods_of(group: str | None, defaults: Mapping[str, Any], tables: Mapping) -> tuple:
+    """``GROUP/METHOD`` for the methods of ``group`` (``()`` without one), as it lists them."""
+    if group is None or not isinstance(tables[group], Mapping):
+        return ()
+    methods = _merge(defaults, tables[group]).get("methods")
+    if not isinstance(methods, list):
+        return ()  # the group's own parse names the error
+    return tuple(f"{group}/{m}" for m in methods if isinstance(m, str))
+
+
+def _parse_group(
+    name: str,
+    data: Mapping[str, Any],
+    where: str,
+    check_names: bool,
+    reference: str | None = None,
+    reference_methods: tuple[str, ...] = (),
+) -> Group:
     missing = [key for key in _REQUIRED_RUN_KEYS if key not in data]
     if missing:
         raise ValueError(f"{where}: missing key(s) {missing}")
@@ -322,9 +366,10 @@ def _parse_group(name: str, data: Mapping[str, Any], where: str, check_names: bo
         overrides=_values(data.get("overrides", {}), "overrides", fail),
         method_overrides={m: dict(t) for m, t in method_overrides.items()},
         env_kwargs=_values(data.get("env_kwargs", {}), "env_kwargs", fail),
-        compare=_compare(data.get("compare"), methods, ablation, fail),
+        compare=_compare(data.get("compare"), methods, ablation, fail, reference_methods),
         ablation=ablation,
         description=description.strip(),
+        reference_group=reference,
     )
     if check_names:
         _check_names(group, fail)
@@ -393,10 +438,16 @@ def _values(value: Any, key: str, fail: _Fail) -> dict[str, Any]:
 
 
 def _compare(
-    value: Any, methods: tuple[str, ...], ablation: str | None, fail: _Fail
+    value: Any,
+    methods: tuple[str, ...],
+    ablation: str | None,
+    fail: _Fail,
+    reference_methods: tuple[str, ...] = (),
 ) -> tuple[tuple[str, str], ...]:
     if value is None:
-        return default_compare(methods, ablation)
+        against = tuple((m, r) for m in methods for r in reference_methods)
+        return default_compare(methods, ablation) + against
+    methods = methods + reference_methods
     if not isinstance(value, list):
         raise fail("compare", "expected a list of [method_a, method_b] pairs")
     pairs = []
@@ -407,7 +458,10 @@ def _compare(
             raise fail("compare", f"expected a [method_a, method_b] pair, got {pair!r}")
         a, b = pair
         if a == b or a not in methods or b not in methods:
-            raise fail("compare", f"pair {pair!r} must name two different listed methods")
+            raise fail(
+                "compare",
+                f"pair {pair!r} must name two different methods of {list(methods)}",
+            )
         pairs.append((a, b))
     return tuple(pairs)
 
