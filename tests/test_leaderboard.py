@@ -283,6 +283,15 @@ def test_reference_group() -> None:
         check_names=False,
     )  # fmt: skip
     assert picked.groups[1].compare == (("c2", "base/random"),)
+    chained = {**groups, "base": {"methods": ["c2"], "reference_group": "change"}}
+    with pytest.raises(ValueError, match="is itself a control arm"):
+        parse_experiment(
+            {
+                **base,
+                "groups": {**chained, "change": {"methods": ["c2"], "reference_group": "base"}},
+            },
+            check_names=False,
+        )
     for bad, match in [
         ({"reference_group": "change"}, "must name another group: one of \\['base'\\]"),
         ({"reference_group": "nowhere"}, "reference_group"),

@@ -304,39 +304,42 @@ def test_an_ablation_with_one_method_so_far_says_so(tmp_path: Path) -> None:
     assert table.ablation.sentence.endswith("too few methods or iterations to compare.")
 
 
-def test_a_reference_group_sets_its_runs_beside_the_group_it_repeats(tmp_path: Path) -> None:
-    # `change` repeats `base`'s protocol with one setting changed: its table holds base's runs
-    # as base/METHOD, and the p-values compare it with them.
+def test_a_control_arm_joins_the_tables_of_the_group_it_repeats(tmp_path: Path) -> None:
+    # `change` repeats `base`'s ablation with one setting changed (reference_group): its runs
+    # join base's table as change/METHOD, with p-values against base's methods.
     write_experiment(
         tmp_path,
         {"name": "r", "profile": "smoke", "envs": [HC], "seeds": 2,
-         "groups": {"base": {"methods": ["c2", "random"]},
+         "groups": {"base": {"methods": ["c2_no_copy", "c2"], "ablation": "initialisation"},
                     "change": {"methods": ["c2"], "reference_group": "base"}}},
     )  # fmt: skip
-    scores = {
-        ("base", "c2"): [1.0, 2.0],
-        ("base", "random"): [5.0, 6.0],
-        ("change", "c2"): [7.0, 9.0],
-    }
+    scores = {("base", "c2_no_copy"): [1.0, 2.0], ("base", "c2"): [5.0, 6.0],
+              ("change", "c2"): [7.0, 9.0]}  # fmt: skip
     for (group, method), per_seed in scores.items():
         for seed, score in enumerate(per_seed):
-            rule = {"beta_rule": "official"} if group == "change" else {}
             write_run(
                 run_dir_for(tmp_path, group, HC, method, seed), HC, method, seed,
-                [0.0, 0.0, score, score], config=rule,
+                [0.0, score, score], n_initial=0, episodes=2, source="sequence",
+                episode_returns=lambda i, e, score=score: score if i else 0.0,
+                config={"design_iterations": 3, "design_sequence": [[1, 1], [1, 0.5], [0.5, 1]],
+                        **({"beta_rule": "official"} if group == "change" else {})},
             )  # fmt: skip
-    base, change = build_report(tmp_path).tables
-    assert set(base.methods) == {"c2", "random"}  # the reference group's own table is unchanged
-    assert list(change.methods) == ["c2", "base/c2", "base/random"]
-    assert change.methods["base/random"].seed_means == base.methods["random"].seed_means
-    assert change.methods["c2"].later.mean == pytest.approx(8.0)
-    p = {(c.a, c.b): c.p_later for c in change.comparisons}
-    assert p[("c2", "base/c2")] == pytest.approx(
-        sps.ttest_ind([7.0, 9.0], [1.0, 2.0], equal_var=False).pvalue
-    )
-    assert set(p) == {("c2", "base/c2"), ("c2", "base/random")}
-    assert any(line.startswith('`beta_rule`: c2 "official"') for line in change.settings)
-    assert len(build_report(tmp_path).runs) == 6  # the runs list has each run once
+    report = build_report(tmp_path)
+    (table,) = report.tables  # no table of its own
+    assert table.group == "base" and list(table.methods) == ["c2_no_copy", "c2", "change/c2"]
+    assert table.methods["change/c2"].later.mean == pytest.approx((7.0 + 9.0) * 2 / 3 / 2)
+    p = {(c.a, c.b): c.p_later for c in table.comparisons}
+    assert set(p) == {("c2", "c2_no_copy"), ("change/c2", "c2_no_copy"), ("change/c2", "c2")}
+    assert p[("change/c2", "c2")] == pytest.approx(
+        sps.ttest_ind([14 / 3, 6.0], [10 / 3, 4.0], equal_var=False).pvalue
+    )  # each seed's mean eval return over its 3 designs, (0 + 2 score) / 3
+    assert '`beta_rule`: c2 "relative", c2_no_copy "relative", change/c2 "official"' in (
+        table.settings
+    )  # what sets the arm apart (a key a run predates counts at its default)
+    arm = table.ablation.methods["change/c2"]
+    assert arm.label == "Adaptive Term [change]" and arm.score == {0: 7.0, 1: 9.0}  # designs 1-2
+    assert [(c.a, c.b) for c in table.ablation.claims] == [("c2", "c2_no_copy")]  # base's own
+    assert len(report.runs) == 6 and {r.method for r in report.runs} == {"c2", "c2_no_copy"}
 
 
 # ----------------------------------------------------------------------------- problems

@@ -1,10 +1,10 @@
 """Aggregating checked runs into the leaderboard's tables: no file I/O, no drawing.
 
 A *table* holds the runs of one group and env at one budget (runs at different budgets are
-never pooled: :mod:`~c2bench.leaderboard.reading` flags them), and, for a group with a
-``reference_group``, that group's runs of the same env and budget as methods ``GROUP/METHOD``
-(:func:`reference_runs`). Design iterations are 0-based, as in ``designs.jsonl``; the paper's
-``#k`` is our iteration ``k - 1``.
+never pooled: :mod:`~c2bench.leaderboard.reading` flags them). A group with a
+``reference_group`` is a control arm of that group: its runs join that group's tables as
+methods ``GROUP/METHOD`` (:func:`control_arms`). Design iterations are 0-based, as in
+``designs.jsonl``; the paper's ``#k`` is our iteration ``k - 1``.
 
 Statistics (see :mod:`~c2bench.leaderboard.stats`):
 
@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from c2bench.leaderboard.experiment import default_compare, plan_runs
+from c2bench.leaderboard.experiment import Group, default_compare, plan_runs
 from c2bench.leaderboard.paper_table import (
     PAPER_ABLATIONS,
     PAPER_METHOD_NAMES,
@@ -485,7 +485,7 @@ def _ablation_method(s: MethodStats, spec: PaperAblation, read: list[int]) -> Ab
             first[run.seed] = float(np.mean([np.mean(v[:FIRST_EPISODES]) for v in own]))
     return AblationMethod(
         method=s.method,
-        label=spec.labels.get(s.method, s.method),
+        label=_ablation_label(s.method, spec),
         train=dict(train),
         population_collected=collected,
         eval_individual=dict(eval_ind),
@@ -493,6 +493,13 @@ def _ablation_method(s: MethodStats, spec: PaperAblation, read: list[int]) -> Ab
         score=score,
         first=first,
     )
+
+
+def _ablation_label(method: str, spec: PaperAblation) -> str:
+    """The paper's name of ``method``; a control arm's ``ARM/METHOD`` as ``NAME [ARM]``."""
+    arm, _, own = method.rpartition("/")
+    label = spec.labels.get(own, own)
+    return f"{label} [{arm}]" if arm else label
 
 
 def ablation_quantity(ablation: AblationStats) -> str:
@@ -654,17 +661,22 @@ def build_table(
     )
 
 
-def reference_runs(group: str, env_id: str, budget_key: str, runs: list[RunRecord]) -> list:
-    """The runs of ``group`` on ``env_id`` at ``budget_key``, their methods named ``GROUP/M``.
+def control_arms(groups: dict[str, Group]) -> dict[str, list[Group]]:
+    """Group name -> the groups that name it as their ``reference_group`` (its control arms)."""
+    arms: dict[str, list[Group]] = defaultdict(list)
+    for group in groups.values():
+        if group.reference_group:
+            arms[group.reference_group].append(group)
+    return arms
 
-    They join the tables of a group that names ``group`` as its ``reference_group``: the
-    group repeats that protocol with one change, and its methods are set beside these.
+
+def arm_method(arm: Group, name: str) -> str:
+    """A name of ``arm``'s ``compare`` as the reference group's table knows it.
+
+    The arm's own methods become ``ARM/METHOD``; ``REFERENCE/METHOD`` becomes ``METHOD``.
     """
-    return [
-        replace(run, config={**run.config, "method": f"{group}/{run.method}"})
-        for run in runs
-        if run.group == group and run.env_id == env_id and run.budget_key() == budget_key
-    ]
+    prefix = f"{arm.reference_group}/"
+    return name.removeprefix(prefix) if name.startswith(prefix) else f"{arm.name}/{name}"
 
 
 def build_report(root: Path, complete_only: bool = False) -> Report:
@@ -683,22 +695,30 @@ def build_report(root: Path, complete_only: bool = False) -> Report:
         runs = [run for run in runs if run.complete]
     groups = {g.name: g for g in experiment.groups} if experiment else {}
     table_keys: dict[tuple[str, str], dict[str, list[RunRecord]]] = defaultdict(dict)
+    arms = control_arms(groups)
     for group in groups.values():  # the experiment's order first
         for env_id in group.envs:
-            table_keys[(group.name, env_id)] = {}
+            if not group.reference_group:
+                table_keys[(group.name, env_id)] = {}
     for run in runs:
-        table_keys[(run.group, run.env_id)].setdefault(run.budget_key(), []).append(run)
+        group = groups.get(run.group)
+        if group and group.reference_group:  # a control arm, set beside the group it repeats
+            table_group = group.reference_group
+            run = replace(run, config={**run.config, "method": arm_method(group, run.method)})
+        else:
+            table_group = run.group
+        table_keys[(table_group, run.env_id)].setdefault(run.budget_key(), []).append(run)
     tables = []
     for (group_name, env_id), budgets in table_keys.items():
         group = groups.get(group_name)
         preferred = list(group.methods) if group else list(PAPER_METHOD_NAMES)
-        if group and group.reference_group:
-            reference = groups[group.reference_group]
-            preferred += [f"{reference.name}/{m}" for m in reference.methods]
-            budgets = {
-                key: own + reference_runs(reference.name, env_id, key, runs)
-                for key, own in budgets.items()
-            }
+        compare = group.compare if group else None
+        for arm in arms.get(group_name, []):
+            preferred += [arm_method(arm, m) for m in arm.methods]
+            compare = (
+                *compare,
+                *((arm_method(arm, a), arm_method(arm, b)) for a, b in arm.compare),
+            )
         variants = _variants(list(budgets))
         for budget_key, table_runs in budgets.items():
             tables.append(
@@ -709,7 +729,7 @@ def build_report(root: Path, complete_only: bool = False) -> Report:
                     budget_key=budget_key,
                     variant=variants[budget_key],
                     preferred=preferred,
-                    compare=group.compare if group else None,
+                    compare=compare,
                     ablation=group.ablation if group else None,
                 )
             )

@@ -25,9 +25,10 @@ ablation          no        ``population``, ``initialisation`` or ``networks``: 
                             PAPER_ABLATIONS`) and the report draws its figure
 description       no        (groups only) one line shown in the report
 reference_group   no        (groups only) the name of another group whose protocol this group
-                            repeats with one change: that group's runs of the same env and
-                            budget join this group's tables as ``GROUP/METHOD``, and the default
-                            pairs compare each method here with each method there
+                            repeats with one change (a control arm): the report puts this
+                            group's runs into that group's tables as ``THIS/METHOD``; ``compare``
+                            names that group's methods ``OTHER/METHOD`` and defaults to each
+                            method here against each method there
 ================  ========  =====================================================================
 
 Values of ``overrides``, ``method_overrides`` and ``env_kwargs`` are numbers, booleans,
@@ -311,6 +312,11 @@ def _reference_group(name: str, value: Any, tables: Mapping[str, Any], where: st
         others = sorted(t for t in tables if t != name)
         raise ValueError(
             f"{where}: key 'reference_group': {value!r} must name another group: one of {others}"
+        )
+    if isinstance(tables[value], Mapping) and tables[value].get("reference_group") is not None:
+        raise ValueError(
+            f"{where}: key 'reference_group': group {value!r} is itself a control arm of "
+            f"{tables[value]['reference_group']!r}; name that group instead"
         )
     return value
 
