@@ -344,7 +344,8 @@ def test_shipped_experiments_validate_against_the_registries() -> None:
     groups = {g.name: g for g in load_experiment(EXPERIMENTS / "ablations.toml").groups}
     # The beta-rule control repeats the initialisation protocol with only the rule changed.
     control = groups.pop("beta_official")
-    assert control.ablation is None and control.methods == ("c2",) and len(control.seeds) == 3
+    assert control.ablation is None and control.methods == ("c2",)
+    assert control.seeds == groups["initialisation"].seeds == (0, 1, 2, 3, 4)
     assert control.config_overrides("c2") == {
         **groups["initialisation"].config_overrides("c2"),
         "beta_rule": "official",
@@ -357,7 +358,7 @@ def test_shipped_experiments_validate_against_the_registries() -> None:
     assert {g.ablation for g in ablations.values()} == set(PAPER_ABLATIONS)
     for group in ablations.values():
         spec = PAPER_ABLATIONS[group.ablation]
-        assert set(group.methods) == set(spec.labels) and len(group.seeds) == 3
+        assert set(group.methods) == set(spec.labels) and len(group.seeds) >= 3
         for method in group.methods:
             overrides = group.config_overrides(method)
             assert overrides["n_initial_designs"] == 0 and overrides["eval_population"] is True
