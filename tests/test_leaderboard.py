@@ -579,6 +579,21 @@ def test_seed_selects_runs_and_an_unplanned_seed_is_an_error(tmp_path: Path, fak
     assert not run_dir_for(out, "", HC, "c2", 2).exists()
 
 
+def test_order_seed_runs_every_seed_0_before_any_seed_1(tmp_path: Path, fake_c2) -> None:
+    exp = parse_experiment({**VALID, "methods": ["c2", "random"], "seeds": 2}, check_names=False)
+    labels = {
+        order: [r.spec.label for r in run_experiment(
+            exp, tmp_path / order, workers=1, order=order, echo=lambda _: None)]
+        for order in ("plan", "seed")
+    }  # fmt: skip
+    assert labels["plan"] == [f"{HC}/c2/seed0", f"{HC}/c2/seed1", f"{HC}/random/seed0",
+                              f"{HC}/random/seed1"]  # fmt: skip
+    assert labels["seed"] == [f"{HC}/c2/seed0", f"{HC}/random/seed0", f"{HC}/c2/seed1",
+                              f"{HC}/random/seed1"]  # fmt: skip
+    with pytest.raises(ValueError, match="order 'method' must be one of"):
+        run_experiment(exp, tmp_path / "bad", order="method", echo=lambda _: None)
+
+
 def test_cli_run_exit_status(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, fake_c2) -> None:
     exp = tmp_path / "e.toml"
     exp.write_text(
@@ -678,11 +693,16 @@ def test_bench_parser_plugs_into_a_parent_cli() -> None:
             "a",
             "--group",
             "b",
+            "--order",
+            "seed",
         ]
     )
-    assert (args.func, args.launcher, args.workers, args.groups) == (
-        bench_cli._cmd_run, "ray", None, ["a", "b"],
+    assert (args.func, args.launcher, args.workers, args.groups, args.order) == (
+        bench_cli._cmd_run, "ray", None, ["a", "b"], "seed",
     )  # fmt: skip
+    assert bench_cli._resume_hint(args).endswith("--group a --group b --order seed")
+    with pytest.raises(SystemExit):
+        parser.parse_args(["bench", "run", "e.toml", "--out", "o", "--order", "method"])
     args = parser.parse_args(["bench", "report", "o", "--strict"])
     assert (args.func, args.strict, args.no_plots) == (bench_cli._cmd_report, True, False)
 

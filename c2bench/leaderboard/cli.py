@@ -3,7 +3,7 @@
 ::
 
     c2 bench run EXPERIMENT_FILE --out DIR [--workers N] [--launcher local|ray] [--group G]...
-                 [--seed N]...
+                 [--seed N]... [--order plan|seed]
     c2 bench report DIR [--no-plots] [--strict] [--complete-only]
 
 ``c2 bench run`` runs every planned run of the experiment file (schema and layout in
@@ -69,6 +69,13 @@ def add_bench_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
         metavar="N",
         help="run only this seed (e.g. seed 0 of every method first); repeatable",
     )
+    run.add_argument(
+        "--order",
+        choices=("plan", "seed"),
+        default="plan",
+        help="plan: the file's order (group, env, method, seed); seed: every run's seed 0, "
+        "then every seed 1, ... (a sweep stopped early has as many seeds of every method)",
+    )
     run.set_defaults(func=_cmd_run)
     report = sub.add_parser("report", help="aggregate the runs under DIR into the leaderboard")
     report.add_argument("dir", type=Path, help="sweep directory (the --out of bench run)")
@@ -97,6 +104,8 @@ def _resume_hint(args: argparse.Namespace) -> str:
         argv += ["--group", group]
     for seed in args.seeds or ():
         argv += ["--seed", str(seed)]
+    if args.order != "plan":
+        argv += ["--order", args.order]
     return shlex.join(argv)
 
 
@@ -117,6 +126,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             launcher=args.launcher,
             groups=args.groups,
             seeds=args.seeds,
+            order=args.order,
         )
     except RunLockedError as err:
         print(f"c2 bench run: error: {err}", file=sys.stderr)

@@ -47,6 +47,7 @@ from c2bench.rundir import RunDataError, RunDirectory, atomic_write_text
 
 RunStatus = Literal["complete", "partial", "missing"]
 LAUNCHERS = ("local", "ray")
+ORDERS = ("plan", "seed")  # the order runs start in (see run_experiment)
 LOG_NAME = "bench.log"
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 EXIT_INTERRUPTED = 130  # c2 run's status after an interrupt and a checkpoint
@@ -341,10 +342,12 @@ def run_experiment(
     base_command: Sequence[str] | None = None,
     groups: Sequence[str] | None = None,
     seeds: Sequence[int] | None = None,
+    order: str = "plan",
     echo: Callable[[str], None] = print,
 ) -> list[RunResult]:
     """Run every run of ``experiment`` (of ``groups`` and ``seeds`` only, if given) that is not
-    complete.
+    complete, in the order of :func:`plan_runs` (``order="plan"``) or seed by seed
+    (``order="seed"``: every run's seed 0, then every seed 1, each in plan order).
 
     Writes ``out/experiment.json``, skips complete runs, resumes partial ones, and returns the
     results of the runs it executed (failures included: one failing run stops no other).
@@ -352,10 +355,12 @@ def run_experiment(
     Raises:
         RunLockedError: another process runs a sweep in ``out``.
         SweepInterrupted: SIGINT or SIGTERM arrived; the running runs were stopped.
-        ValueError: an unknown launcher or group, or a seed that none of the groups runs.
+        ValueError: an unknown launcher, order or group, or a seed that none of the groups runs.
     """
     if launcher not in LAUNCHERS:
         raise ValueError(f"launcher {launcher!r} must be one of {LAUNCHERS}")
+    if order not in ORDERS:
+        raise ValueError(f"order {order!r} must be one of {ORDERS}")
     names = [g.name for g in experiment.groups]
     unknown = sorted(set(groups or ()) - set(names))
     if unknown:
@@ -374,6 +379,8 @@ def run_experiment(
             for s in plan_runs(experiment, out)
             if (not groups or s.group in groups) and (not seeds or s.seed in seeds)
         ]
+        if order == "seed":
+            specs.sort(key=lambda spec: spec.seed)  # stable: plan order within a seed
         status = [run_status(spec.run_dir) for spec in specs]
         todo = [spec for spec, st in zip(specs, status, strict=True) if st != "complete"]
         counts = {s: status.count(s) for s in ("complete", "partial", "missing")}
