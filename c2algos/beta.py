@@ -32,7 +32,10 @@ The rules (:data:`RULES`, the registry that configuration code validates against
 
     (``e = d = 0`` while every return so far is equal; the first episode leaves ``beta_init``.)
     Above the design's recent level, beta rises; below it, beta falls; a drop since the last
-    episode raises it, as in Eq. 13. Nothing has units: an affine change of the rewards
+    episode raises it, as in Eq. 13. The reference lags the returns, so while a policy improves
+    its returns mostly sit above it and beta rises above ``beta_init``: the rule reads
+    "improving" where Eq. 13 with a high target reads "still below the target"
+    (``benchmarks/beta_terms.py`` splits a run's beta into the two terms). Nothing has units: an affine change of the rewards
     (``R -> a R + b``, ``a > 0``) gives the same beta trajectory, and no target is set by hand.
     Not accumulating, beta does not drift with the number of episodes a design gets; ``tanh``
     bounds it to ``(beta_init - Kp, beta_init + Kp + Kd)``, inside (0, 1) with the defaults
