@@ -2,17 +2,17 @@
 
 The individual's beta (Eq. 13, or a rule of :mod:`c2algos.beta`) is a function of the returns
 of its training episodes on the current design. This script replays each design's returns from
-``episodes.csv`` through a fresh :class:`~c2algos.beta.BetaController` built from the run's
-``config.json`` and splits beta into its two terms, exactly: the same controller with ``kd = 0``
-gives ``beta_init + P`` and with ``kp = 0`` gives ``beta_init + D`` (the reference and scale
-that a rule keeps do not depend on the gains; "official" and "relative" add both terms to the
-fixed base, so ``beta = beta_init + P + D`` wherever no clip binds). It prints, per run and
-then over the runs of each (group, method):
+its training-episode rows (``RunRecord.episodes``) through a fresh
+:class:`~c2algos.beta.BetaController` built from the run's config and splits beta into its two
+terms, exactly: the same controller with ``kd = 0`` gives ``beta_init + P`` and with ``kp = 0``
+gives ``beta_init + D`` (the reference and scale that a rule keeps do not depend on the gains;
+"official" and "relative" add both terms to the fixed base, so ``beta = beta_init + P + D``
+wherever no clip binds). It prints, per run and then over the runs of each (group, method):
 
 * replay: the largest difference between the replayed and the logged beta (0 up to rounding
   if the replay reads the run right);
-* mean beta, mean P, mean D over the episodes (``episodes.csv`` logs, for each episode, the
-  beta that its return set);
+* mean beta, mean P, mean D over the episodes (a run logs, for each episode, the beta
+  that its return set);
 * P > 0: the share of episodes whose proportional term is positive (the return above the
   rule's reference: the design's moving average for "relative", R_target otherwise).
 
@@ -63,7 +63,7 @@ def replay(run: RunRecord) -> dict[str, np.ndarray] | None:
         # A new design resets the controller (c2algos.codesign.trainer): fresh ones per design.
         both = controller(run.config)
         p_only, d_only = controller(run.config, kd=0.0), controller(run.config, kp=0.0)
-        for row in rows:  # episodes.csv logs the beta that the episode's return set
+        for row in rows:  # a run logs the beta that the episode's return set
             for c in (both, p_only, d_only):
                 c.update(float(row["return"]))
             columns["logged"].append(float(row["beta"]))
