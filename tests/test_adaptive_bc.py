@@ -112,6 +112,19 @@ def test_relative_rule_does_not_drift_with_the_number_of_episodes():
     assert betas.min() > 0.15 and betas.max() < 0.95
 
 
+def test_while_returns_improve_relative_beta_rises_and_official_beta_falls():
+    # What benchmarks/beta_terms.py measures on the committed runs: a learning curve's returns
+    # sit above their lagging moving average, so the relative rule raises beta above its base,
+    # while the official rule, with a target above every return, lowers it.
+    returns = np.linspace(0.0, 3000.0, 40) + np.random.default_rng(0).normal(0.0, 200.0, 40)
+    relative = np.asarray(run(BetaController(), returns))
+    official = np.asarray(run(BetaController(rule="official", target_return=10000.0), returns))
+    no_drop = np.asarray(run(BetaController(kd=0.0), returns))
+    assert np.mean(no_drop[1:] > 0.4) > 0.8  # the proportional term alone: mostly positive
+    assert relative[1:].mean() > 0.5 and official.max() < 0.4
+    assert official[-1] > official[1]  # nearer the target, a stronger term
+
+
 def test_zhao_rule_scaled_moving_average_and_episode_length():
     c = BetaController(
         kp=0.001,
