@@ -2,12 +2,13 @@
 
 The individual's beta (Eq. 13, or a rule of :mod:`c2algos.beta`) is a function of the returns
 of its training episodes on the current design. This script replays each design's returns from
-its training-episode rows (``RunRecord.episodes``) through a fresh
-:class:`~c2algos.beta.BetaController` built from the run's config and splits beta into its two
-terms, exactly: the same controller with ``kd = 0`` gives ``beta_init + P`` and with ``kp = 0``
-gives ``beta_init + D`` (the reference and scale that a rule keeps do not depend on the gains;
-"official" and "relative" add both terms to the fixed base, so ``beta = beta_init + P + D``
-wherever no clip binds). It prints, per run and then over the runs of each (group, method):
+its training-episode rows (``RunRecord.episodes``) through the run's own
+:class:`~c2algos.beta.BetaController` (``RunConfig.beta_controller``) and splits beta into its
+two terms, exactly: the same controller with ``kd = 0`` gives ``beta_init + P`` and with
+``kp = 0`` gives ``beta_init + D`` (the reference and scale that a rule keeps do not depend on
+the gains; "official" and "relative" add both terms to the fixed base, so
+``beta = beta_init + P + D`` wherever no clip binds). It prints, per run and then over the
+runs of each (group, method):
 
 * replay: the largest difference between the replayed and the logged beta (0 up to rounding
   if the replay reads the run right);
@@ -22,35 +23,22 @@ wherever no clip binds). It prints, per run and then over the runs of each (grou
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
-from c2algos.beta import BetaController
-from c2algos.codesign import METHODS
+from c2algos.codesign import METHODS, RunConfig
 from c2bench.leaderboard.reading import RunRecord, read_experiment, read_runs
-
-
-def controller(config: dict, **gains: float) -> BetaController:
-    """The run's beta controller (``c2algos.codesign`` builds it from these config keys)."""
-    return BetaController(
-        kp=gains.get("kp", config.get("beta_kp")),
-        kd=gains.get("kd", config.get("beta_kd")),
-        target_return=config.get("beta_target_return"),
-        beta_init=config.get("beta_init", 0.4),
-        beta_min=config.get("beta_min", 0.0),
-        beta_max=config.get("beta_max", 1.0),
-        rule=config.get("beta_rule", "relative"),
-        episode_length=config.get("episode_length", 1000),
-    )
 
 
 def replay(run: RunRecord) -> dict[str, np.ndarray] | None:
     """Per individual episode: logged beta, replayed beta, P and D (None: no adaptive beta)."""
     if METHODS[run.method].individual != "adaptive_bc":
         return None  # no adaptive beta (a fixed term, or no BC term at all)
-    if run.config.get("beta_rule", "relative") not in ("relative", "official"):
+    config = RunConfig.from_dict(run.config)
+    if config.beta_rule not in ("relative", "official"):
         return None  # the accumulating rules do not split into two additive terms
     by_design: dict[int, list[dict]] = defaultdict(list)
     for row in run.episodes:
@@ -61,8 +49,9 @@ def replay(run: RunRecord) -> dict[str, np.ndarray] | None:
     columns: dict[str, list[float]] = defaultdict(list)
     for rows in by_design.values():
         # A new design resets the controller (c2algos.codesign.trainer): fresh ones per design.
-        both = controller(run.config)
-        p_only, d_only = controller(run.config, kd=0.0), controller(run.config, kp=0.0)
+        both = config.beta_controller()
+        p_only = dataclasses.replace(config, beta_kd=0.0).beta_controller()
+        d_only = dataclasses.replace(config, beta_kp=0.0).beta_controller()
         for row in rows:  # a run logs the beta that the episode's return set
             for c in (both, p_only, d_only):
                 c.update(float(row["return"]))

@@ -3,7 +3,8 @@
 Usage: ``python benchmarks/quadruped_td3.py [--steps 15000] [--seeds 0 1 2] [--morph ...]
 [--env-kwargs '{"normalize_joint_velocities": true}'] [--actor-squash inward]
 [--noise normal|ou|held --noise-sigma 0.1 --noise-hold 20] [--smoothness 1.0]
-[--eval-at 15000 ...] [--reference RETURN] [--save-dir DIR]``, or ``--neighbourhood '[[a0, a1, a2, a3], ...]'``
+[--eval-at 15000 ...] [--reference RETURN] [--save-dir DIR]``, or
+``--neighbourhood '[[a0, a1, a2, a3], ...]'``
 
 Trains stable-baselines3 TD3 (one torch thread, [256, 256] nets, 1000 random warm-up steps,
 by default stock: Gaussian exploration noise 0.1, ``tanh`` actor) on one design (default: the

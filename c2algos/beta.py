@@ -35,12 +35,12 @@ The rules (:data:`RULES`, the registry that configuration code validates against
     episode raises it, as in Eq. 13. The reference lags the returns, so while a policy improves
     its returns mostly sit above it and beta rises above ``beta_init``: the rule reads
     "improving" where Eq. 13 with a high target reads "still below the target"
-    (``benchmarks/beta_terms.py`` splits a run's beta into the two terms). Nothing has units: an affine change of the rewards
-    (``R -> a R + b``, ``a > 0``) gives the same beta trajectory, and no target is set by hand.
-    Not accumulating, beta does not drift with the number of episodes a design gets; ``tanh``
-    bounds it to ``(beta_init - Kp, beta_init + Kp + Kd)``, inside (0, 1) with the defaults
-    (``beta_init`` 0.4, ``Kp`` 0.25, ``Kd`` 0.3: beta in (0.15, 0.95)). The gains are
-    dimensionless; the official C2 code's fixed base ``beta = 0.4 + Kp(...) + Kd(...)`` is the
+    (``benchmarks/beta_terms.py`` splits a run's beta into the two terms). Nothing has units:
+    an affine change of the rewards (``R -> a R + b``, ``a > 0``) gives the same beta
+    trajectory, and no target is set by hand. Not accumulating, beta does not drift with the
+    number of episodes a design gets; ``tanh`` bounds it to ``(beta_init - Kp, beta_init + Kp +
+    Kd)``, inside (0, 1) with the defaults (``beta_init`` 0.4, ``Kp`` 0.25, ``Kd`` 0.3: beta in
+    (0.15, 0.95)). The gains are dimensionless; the official C2 code's fixed base ``beta = 0.4 + Kp(...) + Kd(...)`` is the
     same shape in absolute units, unbounded.
 ``"paper"``
     Eq. 13 as written, for an explicit ``target_return``: beta accumulates ``dbeta`` once per

@@ -18,7 +18,10 @@ import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from c2algos.beta import BetaController
 
 _MISSING = dataclasses.MISSING
 
@@ -189,6 +192,25 @@ class RunConfig:
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+    def beta_controller(self, rule: str | None = None) -> BetaController:
+        """The individual's BC-weight controller of these settings (Eq. 13).
+
+        Args:
+            rule: a method's own rule in place of ``beta_rule`` (e.g. ``"fixed"``).
+        """
+        from c2algos.beta import BetaController
+
+        return BetaController(
+            kp=self.beta_kp,
+            kd=self.beta_kd,
+            target_return=self.beta_target_return,
+            beta_init=self.beta_init,
+            beta_min=self.beta_min,
+            beta_max=self.beta_max,
+            rule=rule or self.beta_rule,
+            episode_length=self.episode_length,
+        )
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> RunConfig:

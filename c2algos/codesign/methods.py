@@ -52,7 +52,6 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 from c2algos.adaptive_bc import AdaptiveBCTD3
 from c2algos.bcq import BCQ
-from c2algos.beta import BetaController
 from c2algos.codesign.config import RunConfig
 from c2algos.sac import SAC
 from c2algos.td3 import TD3
@@ -81,21 +80,8 @@ def _td3_kwargs(config: RunConfig, device: str) -> dict:
     )
 
 
-def _beta_controller(config: RunConfig, rule: str | None) -> BetaController:
-    return BetaController(
-        kp=config.beta_kp,
-        kd=config.beta_kd,
-        target_return=config.beta_target_return,
-        beta_init=config.beta_init,
-        beta_min=config.beta_min,
-        beta_max=config.beta_max,
-        rule=rule or config.beta_rule,
-        episode_length=config.episode_length,
-    )
-
-
 def _bc_td3(env, config, device, rule=None):
-    controller = _beta_controller(config, rule)
+    controller = config.beta_controller(rule)
     return AdaptiveBCTD3(
         "MlpPolicy", env, beta_controller=controller, **_td3_kwargs(config, device)
     )
