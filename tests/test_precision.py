@@ -167,6 +167,30 @@ def test_foreach_polyak_matches_sb3():
         th.testing.assert_close(got, want)
 
 
+def test_fp32_td3_steps_like_stock_sb3_td3():
+    # The lean train() (fused Adam, foreach Polyak, fp32 targets) must be SB3's TD3 update,
+    # up to float rounding: same weights, data and seeds give the same networks after steps
+    # that include delayed actor and target updates and target policy smoothing.
+    from stable_baselines3 import TD3 as StockTD3
+    from stable_baselines3.common.logger import configure
+
+    env = gym.make("Pendulum-v1")
+    kwargs = dict(policy_kwargs=NETS, learning_starts=200, seed=3, device="cpu")
+    stock, ours = StockTD3("MlpPolicy", env, **kwargs), TD3("MlpPolicy", env, **kwargs)
+    stock.learn(200)  # fills the buffer, no gradient step yet
+    ours.replay_buffer = copy.deepcopy(stock.replay_buffer)
+    ours.policy.load_state_dict(stock.policy.state_dict())
+    ours.set_logger(configure(None, []))
+    before = copy.deepcopy(stock.policy.state_dict())
+    for model in (stock, ours):
+        np.random.seed(0)  # replay sampling
+        th.manual_seed(0)  # target policy noise
+        model.train(gradient_steps=10, batch_size=64)
+    for name, want in stock.policy.state_dict().items():
+        assert not th.equal(want, before[name]), name  # every network moved
+        th.testing.assert_close(ours.policy.state_dict()[name], want, rtol=0, atol=1e-5)
+
+
 def test_model_update_targets_moves_every_target_by_tau():
     model = build(TD3, dict(policy_kwargs=NETS, tau=0.1), "fp32")
     for p in model.critic_target.parameters():
