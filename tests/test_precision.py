@@ -186,9 +186,10 @@ def test_fp32_td3_steps_like_stock_sb3_td3():
         np.random.seed(0)  # replay sampling
         th.manual_seed(0)  # target policy noise
         model.train(gradient_steps=10, batch_size=64)
+    got = ours.policy.state_dict()
     for name, want in stock.policy.state_dict().items():
         assert not th.equal(want, before[name]), name  # every network moved
-        th.testing.assert_close(ours.policy.state_dict()[name], want, rtol=0, atol=1e-5)
+        th.testing.assert_close(got[name], want, rtol=0, atol=1e-5)
 
 
 def test_model_update_targets_moves_every_target_by_tau():
