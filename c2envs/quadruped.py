@@ -282,8 +282,23 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     walk 4030, pace 3051, bound 2806, trot 847) trained policies do win: the best setting and
     the smoothness term 1.6-1.8x the walk on every seed (stock TD3 1.47x / 1.06x / 0.95x); in
     the ``tenth`` sweep the C2 individual after its 30 episodes on the default design 4705 /
-    5291 / 4989 (seeds 0-2, its design iteration 0); after a ``quick`` run's 4 episodes (one by
-    the population, three its own) 4050 / 637 / 5102, too few to learn a gait reliably.
+    5291 / 4989 (seeds 0-2, its design iteration 0). A ``quick`` run's 4 episodes on a design
+    (one by the population, three its own) are too few (``benchmarks/quadruped_budget.py``,
+    seeds 0-5, 10 evaluation episodes each, the walk 4039 on the same seeds): the individual
+    beats the walk on 1 of 6 seeds after 4 episodes (mean 2658), 2 of 6 after 8 (2946), 3 of 6
+    after 16 (3629). Its returns climb over 10-15 episodes from wherever the population's first
+    episode left it, and seeds that start low stay low longer: the default ``relative`` beta
+    rule compares each return with the design's own moving average, so it does not lower the
+    BC weight because the returns are low (mean beta 0.53 and 0.35 over seeds 1 and 4's 16
+    episodes), and the term ties the policy to its own early data (seeds 1 and 4 after 16
+    episodes: 1682 and 2559; as ``c2_direct_copy``,
+    beta 0, 4316 and 5687; with Eq. 13 as written, ``beta_rule="paper"``, which lowers beta
+    while the return is below its target of 5000, 5029 and 3692; these four from the runs' own
+    2 evaluation episodes). Nothing tried helps at a ``quick`` run's 4 episodes:
+    ``beta_rule="paper"`` beats the walk on 1 of 6 seeds (mean 2267; after 8 episodes 2 of 6,
+    mean 3358, against the default rule's 2946), and the setting that helps
+    TD3 most (``normalize_joint_velocities=True``, ``actor_squash="inward"``) on 2 of 6 (5616 /
+    4761 / -2498 / 464 / -623 / 1198, the runs' own 2 evaluation episodes).
 
     | Num | Action | Leg |
     |-----|--------|-----|
