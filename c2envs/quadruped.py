@@ -296,9 +296,9 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     while the return is below its target of 5000, 5029 and 3692; these four from the runs' own
     2 evaluation episodes). Nothing tried helps at a ``quick`` run's 4 episodes:
     ``beta_rule="paper"`` beats the walk on 1 of 6 seeds (mean 2267; after 8 episodes 2 of 6,
-    mean 3358, against the default rule's 2946), and the setting that helps
-    TD3 most (``normalize_joint_velocities=True``, ``actor_squash="inward"``) on 2 of 6 (5616 /
-    4761 / -2498 / 464 / -623 / 1198, the runs' own 2 evaluation episodes).
+    mean 3358, against the default rule's 2946), and the setting that helps TD3 most
+    (``normalize_joint_velocities=True``, ``actor_squash="inward"``) on 2 of 6 (5616 / 4761 /
+    -2498 / 464 / -623 / 1198, the runs' own 2 evaluation episodes).
 
     | Num | Action | Leg |
     |-----|--------|-----|
