@@ -84,7 +84,9 @@ class CoDesignRun:
                     f"{self.dir.root} holds another run's config (differs in {differing}); "
                     "it is not overwritten: choose another --out"
                 )
-        loaded = self.dir.load_checkpoint()
+        # A fresh run never continues a checkpoint: one left in a directory without a
+        # config.json (deleted, or written by a dying process) belongs to an unknown run.
+        loaded = self.dir.load_checkpoint() if resume else None
         if loaded is None:  # nothing to resume from: forget any partial results first
             self.dir.start_over()
         self.codesign = CoDesign(

@@ -120,6 +120,19 @@ def test_resume_with_the_checkpoints_deleted_starts_over(tmp_path, reference):
     same_results(out, reference)  # 3 design lines and 8 episode rows, not 4 and 12
 
 
+def test_a_fresh_run_ignores_a_checkpoint_left_without_a_config(tmp_path, monkeypatch, reference):
+    out = tmp_path / "run"
+    kill_at_checkpoint(monkeypatch, 4)
+    with pytest.raises(SystemExit):
+        other = resolve_config("C2HalfCheetah-v0", "c2", "smoke", 2, "cpu", TINY)
+        run_codesign(other, out, progress=False)  # another run's partial state
+    monkeypatch.undo()
+    (out / "config.json").unlink()
+    assert (out / "checkpoints" / "state.pt").exists()
+    run_codesign(config(), out, progress=False)
+    same_results(out, reference)
+
+
 @pytest.mark.parametrize("damage", ["flip_byte", "truncate"])
 def test_a_damaged_checkpoint_falls_back_to_the_previous_one(
     tmp_path, monkeypatch, reference, damage
