@@ -122,9 +122,9 @@ def test_resume_with_the_checkpoints_deleted_starts_over(tmp_path, reference):
 
 def test_a_fresh_run_ignores_a_checkpoint_left_without_a_config(tmp_path, monkeypatch, reference):
     out = tmp_path / "run"
+    other = resolve_config("C2HalfCheetah-v0", "c2", "smoke", 2, "cpu", TINY)
     kill_at_checkpoint(monkeypatch, 4)
     with pytest.raises(SystemExit):
-        other = resolve_config("C2HalfCheetah-v0", "c2", "smoke", 2, "cpu", TINY)
         run_codesign(other, out, progress=False)  # another run's partial state
     monkeypatch.undo()
     (out / "config.json").unlink()
