@@ -19,7 +19,10 @@ Findings (default settings, seeds 0-5, walk 4039 on the same seeds; the output i
 ``benchmarks/results/quadruped_fidelity/budget_output.txt``): the individual beats the walk on
 1 of 6 seeds after 4 episodes (mean 2658), 2 of 6 after 8 (2946), 3 of 6 after 16 (3629); the
 ``tenth`` profile's 30 episodes beat it on every seed. With ``--override 'beta_rule="paper"'``
-1 of 6 after 4 episodes (mean 2267), 2 of 6 after 8 (3358). The env's docstring (Action Space) has the reading. Public API only.
+1 of 6 after 4 episodes (mean 2267), 2 of 6 after 8 (3358). With ``--env-kwargs
+zero_action_gait='"walk"' --env-kwargs normalize_joint_velocities=true --override
+actor_squash='"inward"'`` 3 of 6 after 4 episodes (mean 4154 against that env's walk, 4189)
+and after 8 (4313). The env's docstring (Action Space) has the reading. Public API only.
 """
 
 from __future__ import annotations
@@ -38,7 +41,6 @@ import c2envs  # noqa: F401  (registers the ids)
 from c2bench import RunDirectory, resolve_config, run_codesign
 from c2bench.evaluate import evaluate_run
 from c2bench.profiles import parse_assignment
-from c2envs.quadruped import GAITS
 
 ENV_ID = "C2Quadruped-v0"
 
@@ -46,12 +48,13 @@ ENV_ID = "C2Quadruped-v0"
 def walk_returns(seeds: list[int], env_kwargs: dict) -> list[float]:
     """Returns of the walk gait held for a whole episode, one per reset seed."""
     env = gym.make(ENV_ID, **env_kwargs)
+    walk = env.unwrapped.gait_action("walk")  # the env's action parametrisation may shift it
     returns = []
     for seed in seeds:
         env.reset(seed=seed)
         total, done = 0.0, False
         while not done:
-            _, reward, terminated, truncated, _ = env.step(GAITS["walk"])
+            _, reward, terminated, truncated, _ = env.step(walk)
             total, done = total + float(reward), terminated or truncated
         returns.append(total)
     env.close()

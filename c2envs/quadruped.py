@@ -237,6 +237,12 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     are not affected). It is off by default: short TD3 runs learn bang-bang actors that flip
     components between -1 and +1 and use those slips; with the option on they did worse
     (``benchmarks/quadruped_td3.py``; 15k steps, 4 seeds: mean return 2900 against 4800).
+    ``zero_action_gait`` names the gait of :data:`GAITS` that the zero action holds,
+    ``varphi_i = pi (a_i + g_i)``: a policy then learns a correction to that gait, as residual
+    CPG controllers do. It moves where in the box each gait lies, and with it what the action
+    cost ``||a||^2`` prefers (gaits near ``g``); the reachable gaits are the same. The default,
+    ``None``, is the paper's ``varphi_i = pi a_i``, whose zero action moves all four legs in
+    phase. ``gait_action(gait)`` gives the action that holds a gait in either parametrisation.
 
     What a short TD3 run learns (``benchmarks/quadruped_td3.py``, default design, 15k steps,
     seeds 0-2; the best constant action, ``[-0.02, 0.59, -0.84, 0.19]``, returns 7950, the walk
@@ -298,7 +304,14 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     ``beta_rule="paper"`` beats the walk on 1 of 6 seeds (mean 2267; after 8 episodes 2 of 6,
     mean 3358, against the default rule's 2946), and the setting that helps TD3 most
     (``normalize_joint_velocities=True``, ``actor_squash="inward"``) on 2 of 6 (5616 / 4761 /
-    -2498 / 464 / -623 / 1198, the runs' own 2 evaluation episodes).
+    -2498 / 464 / -623 / 1198, the runs' own 2 evaluation episodes). Starting the gait at the
+    walk (``zero_action_gait="walk"``; its walk returns 4189, as its walk action, 0, costs
+    nothing) beats it on 1 of 6 seeds (mean 2636), and on 3 of 6 together with those two
+    settings (mean 4154, 0.99x; after 8 episodes 3 of 6, mean 4313, 1.03x). An untrained
+    actor does not hold the zero action: the population's first episode returns 534-4995 over
+    the six seeds by default, -3361-6215 with the walk at zero (the unscaled velocities swing
+    its output), 2281-4506 with the walk at zero and the velocities normalised; the three
+    episodes of the individual that follow improve on it on some seeds and lose on others.
 
     | Num | Action | Leg |
     |-----|--------|-----|
@@ -430,6 +443,8 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     design's rest pitch) or a fixed angle in rad (0.0: the paper's Eq. 20 as written) |
     | unwrap_offsets | False | pass each offset modulo 2 pi nearest the current one instead
     of ``varphi = pi a`` (with which crossing +-1 slips a cycle) |
+    | zero_action_gait | None | name of the gait (:data:`GAITS`) the zero action holds,
+    ``varphi = pi (a + GAITS[name])``; None: the paper's ``varphi = pi a`` |
     | exclude_current_positions_from_observation | False | leave the body's x, y out of the
     observation (44 numbers) |
     | normalize_joint_velocities | False | hip velocities (and history) divided by
@@ -475,6 +490,7 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         cpg_coupling: float = 20.0,
         hip_neutral: float | str = "level",
         unwrap_offsets: bool = False,
+        zero_action_gait: str | None = None,
         exclude_current_positions_from_observation: bool = False,
         normalize_joint_velocities: bool = False,
         include_cpg_state_in_observation: bool = False,
@@ -517,6 +533,9 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         self._lateral_friction = lateral_friction
         self.hip_neutral = self._check_hip_neutral(hip_neutral, joint_range)
         self.unwrap_offsets = bool(unwrap_offsets)
+        self.zero_action_gait = zero_action_gait
+        # The gait the zero action holds (phase offsets / pi): varphi = pi (a + origin).
+        self._action_origin = self._check_zero_action_gait(zero_action_gait)
         self.exclude_current_positions_from_observation = bool(
             exclude_current_positions_from_observation
         )
@@ -584,6 +603,34 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
                 f"{joint_range:.3f}) rad (joint_range), got {value!r}"
             )
         return angle
+
+    @staticmethod
+    def _check_zero_action_gait(value: str | None) -> np.ndarray:
+        if value is None:
+            return np.zeros(4)
+        if not isinstance(value, str) or value not in GAITS:
+            raise ValueError(
+                f"zero_action_gait must be None or one of {sorted(GAITS)}, got {value!r}"
+            )
+        return GAITS[value].astype(np.float64)
+
+    def gait_action(self, gait: str | np.ndarray) -> np.ndarray:
+        """The action (in (-1, 1]) that holds ``gait`` in this env's action parametrisation.
+
+        Args:
+            gait: a name of :data:`GAITS`, or four phase offsets in action units (offset / pi)
+                as in :data:`GAITS`.
+        """
+        if isinstance(gait, str):
+            if gait not in GAITS:
+                raise ValueError(f"gait must be one of {sorted(GAITS)} or 4 offsets, got {gait!r}")
+            gait = GAITS[gait]
+        offsets = np.asarray(gait, dtype=np.float64)
+        if offsets.shape != (4,) or not np.all(np.isfinite(offsets)):
+            raise ValueError(f"gait must be 4 finite phase offsets / pi, got {gait!r}")
+        # Offsets that differ by 2 (i.e. 2 pi) are one gait: take the representative in (-1, 1],
+        # so that GAITS' own entries (walk has a 1) come back unchanged in the default env.
+        return 1.0 - np.mod(1.0 - (offsets - self._action_origin), 2.0)
 
     def _make_tmpdir(self) -> None:
         """The private folder of the robot's URDF, removed even if close() is never called."""
@@ -754,7 +801,7 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         # Offsets varphi and varphi + 2 pi are one gait, but the CPG's linear coupling makes an
         # oscillator slip a full cycle to go from one to the other; the representative nearest
         # the current command avoids that.
-        varphi = np.pi * a
+        varphi = np.pi * (a + self._action_origin)
         if self.unwrap_offsets:
             varphi -= 2.0 * np.pi * np.round((varphi - self._cpg.varphi) / (2.0 * np.pi))
         self._cpg.set_phase_offsets(varphi)

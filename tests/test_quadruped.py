@@ -495,6 +495,47 @@ def test_unwrapped_offsets_cross_plus_minus_one_smoothly() -> None:
     literal.close()
 
 
+def test_zero_action_gait_shifts_the_action_and_nothing_else() -> None:
+    """With zero_action_gait="walk", the zero action replays the walk of the default env
+    step for step, and gait_action maps every classic gait to the action that holds it."""
+    shifted, plain = C2QuadrupedEnv(zero_action_gait="walk"), C2QuadrupedEnv()
+    np.testing.assert_array_equal(shifted.gait_action("walk"), 0.0)
+    np.testing.assert_array_equal(plain.gait_action("walk"), GAITS["walk"])
+    # trot - walk = [0, 0, 1.5, -0.5]: 1.5 is the same offset as -0.5 (2 pi apart)
+    np.testing.assert_allclose(shifted.gait_action("trot"), [0.0, 0.0, -0.5, -0.5])
+    shifted.reset(seed=3)
+    plain.reset(seed=3)
+    for _ in range(50):
+        obs_s, r_s, *_ = shifted.step(np.zeros(4))
+        obs_p, r_p, *_ = plain.step(GAITS["walk"])
+        # the observation's prev_action and the action cost see the agent's action
+        np.testing.assert_array_equal(obs_s[:36], obs_p[:36])
+        assert r_s - r_p == pytest.approx(plain.alpha_2 * float(GAITS["walk"] @ GAITS["walk"]))
+    np.testing.assert_allclose(shifted.cpg.varphi, np.pi * GAITS["walk"])
+    for gait in GAITS:  # the same offsets, modulo 2 pi
+        shifted.step(shifted.gait_action(gait))
+        d = (shifted.cpg.varphi - np.pi * GAITS[gait]) / (2 * np.pi)
+        np.testing.assert_allclose(d, np.round(d), atol=1e-12)
+    shifted.close()
+    plain.close()
+
+
+@pytest.mark.parametrize("bad", ["gallop", 0.5, ["walk"]])
+def test_bad_zero_action_gait_raises(bad) -> None:
+    with pytest.raises(ValueError, match="zero_action_gait"):
+        C2QuadrupedEnv(zero_action_gait=bad)
+
+
+def test_gait_action_rejects_unknown_gaits() -> None:
+    env = C2QuadrupedEnv()
+    with pytest.raises(ValueError, match="gait must be one of"):
+        env.gait_action("gallop")
+    with pytest.raises(ValueError, match="4 finite"):
+        env.gait_action([0.0, 1.0])
+    np.testing.assert_array_equal(env.gait_action([0.0, 3.0, -0.5, 0.5]), GAITS["walk"])
+    env.close()
+
+
 # ---------------------------------------------------------------------- rendering, lifecycle
 def test_render_rgb_frames_differ_between_designs() -> None:
     env = C2QuadrupedEnv(render_mode="rgb_array", width=96, height=72)
