@@ -309,7 +309,7 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     nothing) beats it on 1 of 6 seeds (mean 2636), and on 3 of 6 together with those two
     settings (mean 4154, 0.99x; after 8 episodes 3 of 6, mean 4313, 1.03x). An untrained
     actor does not hold the zero action: the population's first episode returns 534-4995 over
-    the six seeds by default, -3361-6215 with the walk at zero (the unscaled velocities swing
+    the six seeds by default, -3361 to 6215 with the walk at zero (the unscaled velocities swing
     its output), 2281-4506 with the walk at zero and the velocities normalised; the three
     episodes of the individual that follow improve on it on some seeds and lose on others.
 
@@ -615,7 +615,7 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         return GAITS[value].astype(np.float64)
 
     def gait_action(self, gait: str | np.ndarray) -> np.ndarray:
-        """The action (in (-1, 1]) that holds ``gait`` in this env's action parametrisation.
+        """The action (float32, in (-1, 1]) that holds ``gait`` in this env's parametrisation.
 
         Args:
             gait: a name of :data:`GAITS`, or four phase offsets in action units (offset / pi)
@@ -630,7 +630,8 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
             raise ValueError(f"gait must be 4 finite phase offsets / pi, got {gait!r}")
         # Offsets that differ by 2 (i.e. 2 pi) are one gait: take the representative in (-1, 1],
         # so that GAITS' own entries (walk has a 1) come back unchanged in the default env.
-        return 1.0 - np.mod(1.0 - (offsets - self._action_origin), 2.0)
+        action = 1.0 - np.mod(1.0 - (offsets - self._action_origin), 2.0)
+        return action.astype(self.action_space.dtype)
 
     def _make_tmpdir(self) -> None:
         """The private folder of the robot's URDF, removed even if close() is never called."""

@@ -500,6 +500,7 @@ def test_zero_action_gait_shifts_the_action_and_nothing_else() -> None:
     step for step, and gait_action maps every classic gait to the action that holds it."""
     shifted, plain = C2QuadrupedEnv(zero_action_gait="walk"), C2QuadrupedEnv()
     np.testing.assert_array_equal(shifted.gait_action("walk"), 0.0)
+    assert shifted.action_space.contains(shifted.gait_action("trot"))
     np.testing.assert_array_equal(plain.gait_action("walk"), GAITS["walk"])
     # trot - walk = [0, 0, 1.5, -0.5]: 1.5 is the same offset as -0.5 (2 pi apart)
     np.testing.assert_allclose(shifted.gait_action("trot"), [0.0, 0.0, -0.5, -0.5])
