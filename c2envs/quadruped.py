@@ -65,6 +65,18 @@ with _quiet_stdio():
 import pybullet_data  # noqa: E402  (after the quiet pybullet import)
 from pybullet_utils import bullet_client  # noqa: E402
 
+
+def _release(client: bullet_client.BulletClient, tmpdir: str) -> None:
+    """Disconnect an env's PyBullet client and remove its URDF folder.
+
+    Left to itself, a client still connected at interpreter exit disconnects in its
+    ``__del__`` after pybullet's module is torn down, which prints a ``TypeError``.
+    """
+    with contextlib.suppress(p.error):  # the physics server may be gone already
+        client.disconnect()
+    shutil.rmtree(tmpdir, ignore_errors=True)
+
+
 # Phase offsets in action units (offset = pi * action), legs LF, RF, LH, RH.
 GAITS: dict[str, np.ndarray] = {
     # four-beat lateral sequence LF, RH, RF, LH at quarter periods
@@ -577,9 +589,12 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
             dtype=np.float64,
         )
 
-        self._make_tmpdir()
+        self._tmpdir = tempfile.mkdtemp(prefix="c2quadruped_")
+        self._urdf_path = os.path.join(self._tmpdir, "quadruped.urdf")
         with _quiet_stdio():
             self._bullet = bullet_client.BulletClient(connection_mode=p.DIRECT)
+        # Runs once: at close(), when the env is collected, or at interpreter exit.
+        self._finalizer = weakref.finalize(self, _release, self._bullet, self._tmpdir)
         self._closed = False
         self._build_simulation()
 
@@ -633,17 +648,11 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         action = 1.0 - np.mod(1.0 - (offsets - self._action_origin), 2.0)
         return action.astype(self.action_space.dtype)
 
-    def _make_tmpdir(self) -> None:
-        """The private folder of the robot's URDF, removed even if close() is never called."""
-        self._tmpdir = tempfile.mkdtemp(prefix="c2quadruped_")
-        self._finalizer = weakref.finalize(self, shutil.rmtree, self._tmpdir, ignore_errors=True)
-        self._urdf_path = os.path.join(self._tmpdir, "quadruped.urdf")
-
     def __setstate__(self, state: dict[str, Any]) -> None:
-        utils.EzPickle.__setstate__(self, state)
-        # EzPickle built this env through a temporary one, whose finalizer removed the folder
-        # this copy inherited: give the copy its own.
-        self._make_tmpdir()
+        # EzPickle's own __setstate__ builds a temporary env and takes over its attributes;
+        # that env's finalizer would then disconnect the client and remove the folder the
+        # copy inherited. Building the copy in place gives it its own.
+        self.__init__(*state["_ezpickle_args"], **state["_ezpickle_kwargs"])
 
     # ------------------------------------------------------------------ properties
     @property
@@ -876,7 +885,6 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     def close(self) -> None:
         if not self._closed:
             self._closed = True
-            self._bullet.disconnect()
             self._finalizer()
 
     # ------------------------------------------------------------------ design export

@@ -571,11 +571,13 @@ def test_pickle_and_deepcopy_keep_the_design() -> None:
     env.close()
 
 
-def test_import_and_construction_print_nothing() -> None:
+@pytest.mark.parametrize("close", ["env.close()\n", ""], ids=["closed", "left-open"])
+def test_import_and_construction_print_nothing(close: str) -> None:
+    """Also at exit with the env left open (PyBullet's client printed a TypeError then)."""
     code = (
-        "from c2envs.quadruped import C2QuadrupedEnv\n"
-        "env = C2QuadrupedEnv()\nenv.reset(seed=0)\nenv.step(env.action_space.sample())\n"
-        "env.close()\n"
+        "import gymnasium as gym\nimport c2envs\n"
+        "env = gym.make('C2Quadruped-v0')\nenv.reset(seed=0)\n"
+        "env.step(env.action_space.sample())\n" + close
     )
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     out = subprocess.run(
