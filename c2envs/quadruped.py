@@ -319,7 +319,8 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     -2498 / 464 / -623 / 1198, the runs' own 2 evaluation episodes). Starting the gait at the
     walk (``zero_action_gait="walk"``; its walk returns 4189, as its walk action, 0, costs
     nothing) beats it on 1 of 6 seeds (mean 2636), and on 3 of 6 together with those two
-    settings (mean 4154, 0.99x; after 8 episodes 3 of 6, mean 4313, 1.03x). An untrained
+    settings (mean 4154, 0.99x; after 8 episodes 3 of 6, mean 4313, 1.03x; after 16 every
+    seed, 5029-6865, mean 6100, 1.46x, where the default settings reach 3 of 6). An untrained
     actor does not hold the zero action: the population's first episode returns 534-4995 over
     the six seeds by default, -3361 to 6215 with the walk at zero (the unscaled velocities swing
     its output), 2281-4506 with the walk at zero and the velocities normalised; the three
