@@ -587,8 +587,8 @@ def test_import_and_construction_print_nothing(close: str) -> None:
 
 
 def test_a_pickled_or_copied_env_rebuilds_on_its_own_files():
-    """EzPickle builds the copy through a temporary env whose finalizer removes its URDF
-    folder: the copy must make its own, or its next design change fails."""
+    """A copy must own its URDF folder and PyBullet client (EzPickle's own __setstate__ went
+    through a temporary env whose finalizer removed them), or its next design change fails."""
     import copy
     import pickle
 
