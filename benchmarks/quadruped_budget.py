@@ -22,7 +22,10 @@ Findings (default settings, seeds 0-5, walk 4039 on the same seeds; the output i
 1 of 6 after 4 episodes (mean 2267), 2 of 6 after 8 (3358). With ``--env-kwargs
 zero_action_gait='"walk"' --env-kwargs normalize_joint_velocities=true --override
 actor_squash='"inward"'`` 3 of 6 after 4 episodes (mean 4154 against that env's walk, 4189)
-and after 8 (4313), 6 of 6 after 16 (6100). The env's docstring (Action Space) has the reading. Public API only.
+and after 8 (4313), 6 of 6 after 16 (6100). Adding ``--override actor_output_init=3e-3
+--override beta_init=4 --override beta_max=4`` (a new actor at the walk, and a BC weight that
+holds the individual near it): 6 of 6 after 4 episodes on seeds 0-5 (mean 6694) and on seeds
+6-11 (7098). The env's docstring (Action Space) has the reading. Public API only.
 """
 
 from __future__ import annotations

@@ -78,6 +78,9 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
         actor_squash: the actor's output squashing, ``"tanh"`` (default) or ``"inward"``
             (``tanh`` whose gradients towards the inside of the box are not damped, for actors
             that saturate), see :mod:`c2algos.squash`.
+        actor_output_init: half-width ``w`` of a uniform ``U(-w, w)`` init of the actor's output
+            layer, weights and bias (Lillicrap et al., 2016, DDPG: 3e-3), so that a new actor's
+            actions are near 0; None (default) keeps SB3's init.
         stats_window_size: episodes averaged in the rollout logs.
         tensorboard_log: TensorBoard folder, or None.
         policy_kwargs: keyword arguments of the policy (``net_arch``, ...).
@@ -112,6 +115,7 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
         target_noise_clip: float = 0.5,
         precision: str = "fp32",
         actor_squash: str = "tanh",
+        actor_output_init: float | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -128,6 +132,9 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
                 f"actor_squash must be one of {sorted(ACTOR_SQUASHES)}, got {actor_squash!r}"
             )
         self.actor_squash = actor_squash
+        if actor_output_init is not None and not actor_output_init > 0:
+            raise ValueError(f"actor_output_init must be > 0 or None, got {actor_output_init!r}")
+        self.actor_output_init = actor_output_init
         super().__init__(
             policy,
             env,  # type: ignore[arg-type]
@@ -166,6 +173,11 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
                 if not isinstance(actor.mu[-1], nn.Tanh):
                     raise ValueError("actor_squash='inward' needs an actor ending in nn.Tanh")
                 actor.mu[-1] = InwardTanh()
+        if self.actor_output_init is not None:
+            output = next(m for m in reversed(self.actor.mu) if isinstance(m, nn.Linear))
+            for tensor in (output.weight, output.bias):
+                nn.init.uniform_(tensor, -self.actor_output_init, self.actor_output_init)
+            self.actor_target.load_state_dict(self.actor.state_dict())
 
     def _target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:
         return [(self.critic, self.critic_target), (self.actor, self.actor_target)]

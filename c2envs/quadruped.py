@@ -312,19 +312,35 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     episodes: 1682 and 2559; as ``c2_direct_copy``,
     beta 0, 4316 and 5687; with Eq. 13 as written, ``beta_rule="paper"``, which lowers beta
     while the return is below its target of 5000, 5029 and 3692; these four from the runs' own
-    2 evaluation episodes). Nothing tried helps at a ``quick`` run's 4 episodes:
-    ``beta_rule="paper"`` beats the walk on 1 of 6 seeds (mean 2267; after 8 episodes 2 of 6,
-    mean 3358, against the default rule's 2946), and the setting that helps TD3 most
-    (``normalize_joint_velocities=True``, ``actor_squash="inward"``) on 2 of 6 (5616 / 4761 /
-    -2498 / 464 / -623 / 1198, the runs' own 2 evaluation episodes). Starting the gait at the
+    2 evaluation episodes). With the paper's settings nothing tried helps at a ``quick`` run's
+    4 episodes: ``beta_rule="paper"`` beats the walk on 1 of 6 seeds (mean 2267; after 8
+    episodes 2 of 6, mean 3358, against the default rule's 2946), and the setting that helps TD3
+    most (``normalize_joint_velocities=True``, ``actor_squash="inward"``) on 2 of 6 (5616 / 4761
+    / -2498 / 464 / -623 / 1198, the runs' own 2 evaluation episodes). Starting the gait at the
     walk (``zero_action_gait="walk"``; its walk returns 4189, as its walk action, 0, costs
     nothing) beats it on 1 of 6 seeds (mean 2636), and on 3 of 6 together with those two
     settings (mean 4154, 0.99x; after 8 episodes 3 of 6, mean 4313, 1.03x; after 16 every
-    seed, 5029-6865, mean 6100, 1.46x, where the default settings reach 3 of 6). An untrained
-    actor does not hold the zero action: the population's first episode returns 534-4995 over
-    the six seeds by default, -3361 to 6215 with the walk at zero (the unscaled velocities swing
-    its output), 2281-4506 with the walk at zero and the velocities normalised; the three
-    episodes of the individual that follow improve on it on some seeds and lose on others.
+    seed, 5029-6865, mean 6100, 1.46x, where the default settings reach 3 of 6).
+
+    Why, measured on those runs' training episodes: an untrained actor does not hold the zero
+    action (the population's first episode returns 534-4995 over the six seeds by default,
+    -3361 to 6215 with the walk at zero, where the unscaled velocities swing its output), and the
+    individual's first 1000 updates, on two episodes of data, often wreck the gait it starts
+    with: its second episode returns less than its first on 5 of 6 seeds (seed 0: 4553 -> 365,
+    seed 3: 4770 -> 2696). A BC weight of 0.4-1 does not stop this. What beats the walk at 4
+    episodes is a start at a good gait and a BC term strong enough to hold the individual near
+    it while its critic learns: the walk at zero, a new actor at the zero action (the run setting
+    ``actor_output_init=3e-3``, DDPG's output-layer init), the two TD3 settings above, and a BC
+    weight of 4 (``beta_init=4, beta_max=4``; the default rule then stays at its ceiling).
+    That beats the walk on every seed, 6 of 6 on seeds 0-5 (1.13-1.81x, mean 6694) and 6 of 6
+    on seeds 6-11, held out while the weight was chosen among 0.4, 1, 2 and 4 on seeds 0-5
+    (1.17-1.93x, mean 7098). With a part changed (seeds 0-5, 4 episodes, beats / mean): weight
+    0.4, 1, 2: 3 / 4382, 3 / 4930, 5 / 6058; without ``actor_output_init`` 6 / 5504 (1.01x at
+    worst); without the two TD3 settings 4 / 5152; the weight alone, on the paper's env, 0 /
+    2139 (it holds the individual at its poor start). With the weight at 0.4, the gait-centred
+    start's second episode falls from 3274-3999 to -247..994 on 4 of 6 seeds; with 4 it stays
+    at 3066-4257, and the fourth episode reaches 5080-6584. These are not the defaults: the
+    paper's env and C2's beta in [0, 1] are, and the committed runs use them.
 
     | Num | Action | Leg |
     |-----|--------|-----|

@@ -67,3 +67,27 @@ def test_the_loop_builds_its_td3_family_learners_with_the_config_squash():
     assert isinstance(individual, AdaptiveBCTD3) and individual.actor_squash == "inward"
     assert isinstance(individual.actor.mu[-1], InwardTanh)
     assert not hasattr(LEARNERS["sac"](env, config, "cpu"), "actor_squash")
+
+
+def test_actor_output_init_starts_both_actors_near_zero_and_is_checked():
+    """DDPG's U(-3e-3, 3e-3) output layer: a new actor's actions are near 0, SB3's are not."""
+    obs = th.as_tensor(np.random.default_rng(0).uniform(-1, 1, (256, 3)), dtype=th.float32)
+    small = TD3.from_spaces(SPACE, ACTIONS, actor_output_init=3e-3, seed=0)
+    plain = TD3.from_spaces(SPACE, ACTIONS, seed=0)
+    with th.no_grad():
+        assert small.actor(obs).abs().max() < 0.03 and plain.actor(obs).abs().max() > 0.1
+        th.testing.assert_close(small.actor_target(obs), small.actor(obs))
+    output = small.actor.mu[-2]
+    assert output.weight.abs().max() <= 3e-3 and output.bias.abs().max() <= 3e-3
+    for bad in (0.0, -1.0):
+        with pytest.raises(ValueError, match="actor_output_init must be > 0"):
+            TD3.from_spaces(SPACE, ACTIONS, actor_output_init=bad)
+
+
+def test_config_passes_actor_output_init_to_the_td3_family_only():
+    env = gym.make("Pendulum-v1")
+    config = RunConfig(env_id="Pendulum-v1", net_arch=[8], actor_output_init=1e-3)
+    assert LEARNERS["adaptive_bc"](env, config, "cpu").actor_output_init == 1e-3
+    assert LEARNERS["td3bc"](env, config, "cpu").actor_output_init == 1e-3
+    assert not hasattr(LEARNERS["sac"](env, config, "cpu"), "actor_output_init")
+    env.close()

@@ -149,6 +149,12 @@ class RunConfig:
         "output squashing of the TD3-family actors (inward: tanh with undamped inward gradients)",
         choices=_actor_squashes,
     )
+    actor_output_init: float = hp(
+        None,
+        "half-width of the uniform init of the TD3-family actors' output layer (None: SB3's)",
+        low=0.0,
+        kind=float,
+    )
     ind_buffer_size: int = hp(1_000_000, "capacity of D_ind", low=1)
     pop_buffer_size: int = hp(10_000_000, "capacity of D_pop", low=1)
     init_buffer_size: int = hp(1_000_000, "capacity of D_init", low=1)

@@ -76,6 +76,7 @@ def _td3_kwargs(config: RunConfig, device: str) -> dict:
         device=device,
         precision=config.precision,
         actor_squash=config.actor_squash,
+        actor_output_init=config.actor_output_init,
         verbose=0,
     )
 
@@ -98,7 +99,13 @@ def _td3(env, config, device):
 def _off_policy_kwargs(config: RunConfig, device: str) -> dict:
     """The TD3 arguments without TD3's own (target smoothing, policy delay)."""
     kwargs = _td3_kwargs(config, device)
-    for key in ("policy_delay", "target_policy_noise", "target_noise_clip", "actor_squash"):
+    for key in (
+        "policy_delay",
+        "target_policy_noise",
+        "target_noise_clip",
+        "actor_squash",
+        "actor_output_init",
+    ):
         kwargs.pop(key)
     return kwargs
 
