@@ -82,6 +82,8 @@ def test_actor_output_init_starts_both_actors_near_zero_and_is_checked():
     for bad in (0.0, -1.0):
         with pytest.raises(ValueError, match="actor_output_init must be > 0"):
             TD3.from_spaces(SPACE, ACTIONS, actor_output_init=bad)
+        with pytest.raises(ValueError, match="actor_output_init"):
+            RunConfig(env_id="C2HalfCheetah-v0", actor_output_init=bad).validate()
 
 
 def test_config_passes_actor_output_init_to_the_td3_family_only():

@@ -153,6 +153,7 @@ class RunConfig:
         None,
         "half-width of the uniform init of the TD3-family actors' output layer (None: SB3's)",
         low=0.0,
+        open_low=True,
         kind=float,
     )
     ind_buffer_size: int = hp(1_000_000, "capacity of D_ind", low=1)
