@@ -339,8 +339,10 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     worst); without the two TD3 settings 4 / 5152; the weight alone, on the paper's env, 0 /
     2139 (it holds the individual at its poor start). With the weight at 0.4, the gait-centred
     start's second episode falls from 3274-3999 to -247..994 on 4 of 6 seeds; with 4 it stays
-    at 3066-4257, and the fourth episode reaches 5080-6584. These are not the defaults: the
-    paper's env and C2's beta in [0, 1] are, and the committed runs use them.
+    at 3066-4257, and the fourth episode reaches 5080-6584. In whole ``quick`` co-design runs
+    (``benchmarks/experiments/quadruped_settings.toml``, 3 seeds) these settings lift the
+    default design (6142 against 1777) but not the optimized designs (3278 against 2916), so
+    they are not the defaults: the paper's env and C2's beta in [0, 1] are.
 
     | Num | Action | Leg |
     |-----|--------|-----|
