@@ -614,7 +614,6 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
             self._bullet = bullet_client.BulletClient(connection_mode=p.DIRECT)
         # Runs once: at close(), when the env is collected, or at interpreter exit.
         self._finalizer = weakref.finalize(self, _release, self._bullet, self._tmpdir)
-        self._closed = False
         self._build_simulation()
 
         self._prev_action = np.zeros(4)
@@ -902,9 +901,7 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         return np.asarray(rgba, dtype=np.uint8).reshape(self.height, self.width, 4)[..., :3]
 
     def close(self) -> None:
-        if not self._closed:
-            self._closed = True
-            self._finalizer()
+        self._finalizer()  # a no-op once it has run
 
     # ------------------------------------------------------------------ design export
     def export_design(self, path: str | os.PathLike[str]) -> dict[str, Any]:
