@@ -15,6 +15,9 @@
 ``best_design.*``              the best design exported by the env (MJCF or URDF)
 ``eval_return.png``            evaluation return and surrogate per design iteration
 ``beta.png``                   the adaptive BC weight per training episode
+``probe.jsonl``                the surrogate probe (option ``probe_designs``): one JSON object
+                               per design iteration, the probe designs' surrogate scores and
+                               zero-shot returns of the population policy
 ``summary.json``               written last: ``status: complete`` and the best design
 ``.lock``                      held (``flock``) by the process that runs the directory
 =============================  ==========================================================
@@ -109,6 +112,7 @@ class RunDirectory:
         self.plot = self.root / "eval_return.png"
         self.beta_plot = self.root / "beta.png"
         self.summary = self.root / "summary.json"
+        self.probe = self.root / "probe.jsonl"
         self.lock_file = self.root / ".lock"
 
     def exists(self) -> bool:
@@ -223,6 +227,34 @@ class RunDirectory:
                 raise RunDataError(
                     f"{where}: iteration {record['iteration']!r}, expected {len(records)}"
                 )
+            records.append(record)
+        return records
+
+    def append_probe(self, record: dict[str, Any]) -> None:
+        """Append one design iteration's probe record (see :func:`read_probe`)."""
+        with self.probe.open("a") as f:
+            f.write(json.dumps(record) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+
+    def read_probe(self) -> list[dict[str, Any]]:
+        """The surrogate probe's records, one per design iteration, in order: each
+        ``{"iteration": i, "designs": [{"morph", "score", "return", "discounted_return"}, ...]}``;
+        ``[]`` for a run made without the probe.
+
+        Raises:
+            RunDataError: naming the file and line of a malformed record.
+        """
+        if not self.probe.exists():
+            return []
+        records = []
+        for n, line in enumerate(self.probe.read_text().splitlines(), start=1):
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError as err:
+                raise RunDataError(f"{self.probe}:{n}: malformed line ({err})") from None
+            if not isinstance(record, dict) or not isinstance(record.get("designs"), list):
+                raise RunDataError(f"{self.probe}:{n}: a probe record needs 'iteration', 'designs'")
             records.append(record)
         return records
 
@@ -372,14 +404,24 @@ class RunDirectory:
         raise RunDataError(f"{self.root}: no usable checkpoint ({'; '.join(problems)})")
 
     def restore_tables(self, coverage: dict[str, Any]) -> None:
-        """Truncate ``designs.jsonl`` and ``episodes.csv`` to what a checkpoint covers."""
+        """Truncate ``designs.jsonl``, ``probe.jsonl`` (a record per design row) and
+        ``episodes.csv`` to what a checkpoint covers."""
         self._truncate_lines(self.designs, coverage["design_rows"])
+        if self.probe.exists():
+            self._truncate_lines(self.probe, coverage["design_rows"])
         episode_rows = coverage["episode_rows"]
         self._truncate_lines(self.episodes, episode_rows + 1 if episode_rows else 0)
 
     def start_over(self) -> None:
         """Forget every result of a run that has no checkpoint yet (its config stays)."""
-        for path in (self.designs, self.episodes, self.study, self.best_policy, self.summary):
+        for path in (
+            self.designs,
+            self.probe,
+            self.episodes,
+            self.study,
+            self.best_policy,
+            self.summary,
+        ):
             path.unlink(missing_ok=True)
         for folder in (self.root / "checkpoints", self.policies):
             shutil.rmtree(folder, ignore_errors=True)
