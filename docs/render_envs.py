@@ -1,0 +1,84 @@
+"""Render every registered c2envs environment at three designs for its documentation page.
+
+Writes ``docs/images/envs/<env id>_<design>.png`` (320 x 240) for the designs of
+:data:`DESIGNS`: every factor at its lower bound, the default (stock) design and every factor at
+its upper bound, each at the first frame after ``reset(seed=0)``. The pictures are committed, so
+the documentation builds without OpenGL; rerun this script after changing an env's model or
+camera::
+
+    MUJOCO_GL=egl python docs/render_envs.py            # every registered env
+    MUJOCO_GL=egl python docs/render_envs.py C2Ant-v0   # one env
+
+MuJoCo renders headless with EGL or OSMesa (``MUJOCO_GL``); the quadruped uses PyBullet's
+built-in TinyRenderer, which needs no display. ``tests/test_docs.py`` checks that every
+registered env has its three pictures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+IMAGES = Path(__file__).resolve().parent / "images" / "envs"
+WIDTH, HEIGHT = 320, 240
+# The three pictured designs, as functions of the env's design space.
+DESIGNS = {
+    "low": lambda u: u.morph_space.low,
+    "default": lambda u: u.default_morph,
+    "high": lambda u: u.morph_space.high,
+}
+
+
+def image_path(env_id: str, design: str) -> Path:
+    """Where the picture of ``env_id`` at ``design`` (a key of :data:`DESIGNS`) lives."""
+    return IMAGES / f"{env_id}_{design}.png"
+
+
+def render(env_id: str, design: str) -> np.ndarray:
+    """The first frame of ``env_id`` at ``design`` after ``reset(seed=0)``, (240, 320, 3) uint8."""
+    import gymnasium as gym
+
+    import c2envs  # noqa: F401  (registers the ids)
+
+    probe = gym.make(env_id)
+    morph = np.asarray(DESIGNS[design](probe.unwrapped), dtype=np.float64)
+    probe.close()
+    env = gym.make(env_id, render_mode="rgb_array", width=WIDTH, height=HEIGHT, morph=morph)
+    try:
+        env.reset(seed=0)
+        frame = env.render()
+    finally:
+        env.close()
+    return np.asarray(frame, dtype=np.uint8)
+
+
+def save(frame: np.ndarray, path: Path) -> None:
+    """Write ``frame`` as a small PNG (a 256-colour palette: the frames have few colours)."""
+    from PIL import Image
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    image = Image.fromarray(frame).quantize(colors=256, method=Image.Quantize.MEDIANCUT)
+    image.save(path, optimize=True)
+
+
+def main(argv: list[str] | None = None) -> int:
+    import c2envs
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("env_ids", nargs="*", help="env ids (default: every registered one)")
+    args = parser.parse_args(argv)
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    for env_id in args.env_ids or c2envs.ENV_IDS:
+        for design in DESIGNS:
+            path = image_path(env_id, design)
+            save(render(env_id, design), path)
+            print(f"{path.relative_to(Path.cwd()) if path.is_relative_to(Path.cwd()) else path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
