@@ -1,4 +1,4 @@
-"""Adaptive weight of the behaviour-cloning term (the paper's Eq. 13, and a scale-free default).
+"""Adaptive weight of the behaviour-cloning term (the paper's Eq. 13, at any reward scale).
 
 The individual network's actor loss (Eq. 12) carries ``beta * (pi(s) - a)^2``; ``beta`` moves
 once per finished episode with the episode's return. The paper's rule (Eq. 13) is a
@@ -6,21 +6,55 @@ proportional-derivative step on the return::
 
     dbeta = Kp * (R_current - R_target) + Kd * max(0, R_last - R_current)
 
-Reading of the sign (``Kp, Kd >= 0``): a return above the target means the policy inherited from
-the population network is already good, so beta *grows* and the policy stays close to its data;
-a return below the target lowers beta and frees the RL term to improve the policy. A drop of the
-return since the last episode (derivative term) always raises beta, to stabilise a collapsing
-policy. This is the paper's intuition ("alpha should be high when the policy ... is already
-near-optimal").
+Its intent, in the paper's words: the weight should be low "when the policy has to be
+significantly improved" and high when the policy inherited from the population network "is
+already near-optimal", so that it stays close to its data. ``R_target`` stands for
+"near-optimal": a return far below it lowers beta and frees the RL term to improve the policy;
+a return at it raises beta. A drop of the return since the last episode (derivative term)
+always raises beta, to stabilise a collapsing policy.
 
 Eq. 13 is in absolute return units: ``Kp``, ``Kd`` and ``R_target`` must be set by hand for
-each task, reward scale and budget, and since beta accumulates, its value after ``n`` episodes
-depends on ``n``. At a small budget (returns near 0 against R_target = 5000) it falls to 0 in
-three episodes; at the paper's (returns of 7-9k) it sticks at 1. Hence the default rule.
+each task, reward scale and budget (the paper's R_target is 5000 for HalfCheetah, the official
+code's 10000). Hence the default rule, ``"derived"``, which takes the target and the scale from
+the run itself.
 
 The rules (:data:`RULES`, the registry that configuration code validates against):
 
-``"relative"`` (default)
+``"derived"`` (default)
+    Eq. 13, accumulated once per episode as written, with a target and a scale that the run
+    provides, so that it works unchanged on any robot and reward scale:
+
+    * the scale ``s`` is a running mean absolute change of the return from one episode to the
+      next on the same design (an exponential moving average, coefficient ``ema_coef``, bias
+      corrected, kept over the whole run): the size of an ordinary episode-to-episode move;
+    * the near-optimal level is the best return of any *finished* design, and
+      ``R_target = best - s``: a return within one ordinary move of the best counts as
+      "reached". The current design's own returns do not raise the target while it trains:
+      on the first design every improving return would be the best so far and would read as
+      near-optimal. Before any design has finished no near-optimal level is known, and the
+      first design starts from an untrained population network, which has to be improved:
+      its returns count as far below the target.
+
+    ::
+
+        e = tanh((R_current - R_target) / s)        (-1 before any design has finished)
+        d = tanh(max(0, R_last - R_current - s) / s)    (0 on a design's first update)
+        beta <- clip(beta + Kp * e + Kd * d, beta_min, beta_max)
+
+    A drop counts beyond one ordinary move ``s``, as a return within one move of the best
+    counts as reached: neither term reacts to the returns' episode-to-episode noise (without
+    that dead band, noise alone, a drop in every other episode, pushes beta up). ``tanh`` keeps
+    a step within ``Kp + Kd`` whatever the returns (Eq. 13's raw difference in return units has
+    no bound); the gains are dimensionless, per episode: ``Kp`` 0.1, ``Kd`` 0.1 by default, so
+    a design whose returns stay far below the best of the run takes beta from ``beta_init`` =
+    0.4 to 0 in four episodes, and one at the best climbs by about 0.076 per episode. Replayed on
+    the returns of the committed ``tenth`` c2 runs on HalfCheetah (``benchmarks/beta_terms.py
+    --rule derived``), its mean beta is 0.29, against 0.15 for ``"official"`` and 0.56 for
+    ``"relative"``. :meth:`BetaController.start_design` puts beta back to ``beta_init`` for a new
+    design and keeps the run's best and scale. An affine change of the rewards
+    (``R -> a R + b``, ``a > 0``) gives the same beta trajectory.
+``"relative"``
+    (the default up to 0.2.0; the committed runs made with it name it in their ``config.json``)
     Eq. 13's two terms in units of the design's own returns, applied to a fixed base instead of
     accumulated. ``R_target`` is the design's running reference ``m`` (an exponential moving
     average of its returns, coefficient ``ema_coef``, seeded with the first return), the scale
@@ -32,9 +66,10 @@ The rules (:data:`RULES`, the registry that configuration code validates against
 
     (``e = d = 0`` while every return so far is equal; the first episode leaves ``beta_init``.)
     Above the design's recent level, beta rises; below it, beta falls; a drop since the last
-    episode raises it, as in Eq. 13. The reference lags the returns, so while a policy improves
-    its returns mostly sit above it and beta rises above ``beta_init``: the rule reads
-    "improving" where Eq. 13 with a high target reads "still below the target"
+    episode raises it. The reference lags the returns, so while a policy improves its returns
+    mostly sit above it and beta rises above ``beta_init``: the rule reads "improving" where
+    Eq. 13 reads "still below the target", the opposite of Eq. 13's intent (replayed on the
+    ``tenth`` sweep's c2 returns its mean beta is 0.57, against 0.13 for ``"official"``)
     (``benchmarks/beta_terms.py`` splits a run's beta into the two terms). Nothing has units:
     an affine change of the rewards (``R -> a R + b``, ``a > 0``) gives the same beta
     trajectory, and no target is set by hand. Not accumulating, beta does not drift with the
@@ -77,7 +112,9 @@ from typing import Any
 __all__ = ["RULES", "BetaController"]
 
 RULES: dict[str, str] = {
-    "relative": "Eq. 13's terms in units of the design's own returns, tanh-bounded (default)",
+    "derived": "Eq. 13 with the run's best finished design as target and its return changes as "
+    "scale (default)",
+    "relative": "Eq. 13's terms in units of the design's own returns, tanh-bounded",
     "paper": "Eq. 13 as written: beta accumulates Kp (R - R_target) + Kd max(0, R_last - R)",
     "zhao": "Zhao et al. 2022: normalised returns, moving average, step x episode length",
     "official": "the official C2 code: Eq. 13's terms added to the fixed base beta_init",
@@ -85,8 +122,10 @@ RULES: dict[str, str] = {
 }
 # Rules that compare returns with a hand-set target_return.
 _TARGET_RULES = ("paper", "zhao", "official")
-# Default (Kp, Kd) of each rule: dimensionless for "relative", per return unit otherwise.
+# Default (Kp, Kd) of each rule: dimensionless for "derived" and "relative", per return unit
+# otherwise.
 _DEFAULT_GAINS = {
+    "derived": (0.1, 0.1),
     "relative": (0.25, 0.3),
     "paper": (3e-5, 8e-5),
     "zhao": (3e-5, 8e-5),
@@ -106,27 +145,37 @@ _CONFIG_KEYS = (
     "return_scale",
 )
 # Running state, as stored by state_dict().
-_STATE_KEYS = ("beta", "last_return", "reference", "spread", "spread_weight", "n_updates")
+_STATE_KEYS = (
+    "beta",
+    "last_return",
+    "reference",
+    "spread",
+    "spread_weight",
+    "n_updates",
+    "run_best",
+    "design_best",
+)
 
 
 class BetaController:
     """Controller of the behaviour-cloning weight beta, updated once per episode.
 
     Args:
-        kp: proportional gain ``Kp`` (>= 0); None: the rule's default (``"relative"`` 0.25,
-            dimensionless; ``"paper"``/``"zhao"``/``"official"`` 3e-5 per return unit, the
-            paper's).
-        kd: derivative gain ``Kd`` (>= 0); None: the rule's default (0.3; the paper's 8e-5).
+        kp: proportional gain ``Kp`` (>= 0); None: the rule's default (``"derived"`` 0.1 and
+            ``"relative"`` 0.25, dimensionless; ``"paper"``/``"zhao"``/``"official"`` 3e-5 per
+            return unit, the paper's).
+        kd: derivative gain ``Kd`` (>= 0); None: the rule's default (0.1, 0.3; the paper's 8e-5).
         target_return: ``R_target`` in the env's return units, required by ``"paper"``,
-            ``"zhao"`` and ``"official"``, unused by ``"relative"`` and ``"fixed"``.
+            ``"zhao"`` and ``"official"``, unused by ``"derived"``, ``"relative"`` and
+            ``"fixed"``.
         beta_init: initial beta (the fixed base of ``"relative"`` and ``"official"``), in
             ``[beta_min, beta_max]``; 0.4 as the population's alpha.
         beta_min: lower clip of beta.
         beta_max: upper clip of beta.
-        rule: a key of :data:`RULES` (see the module docstring); ``"relative"`` by default.
+        rule: a key of :data:`RULES` (see the module docstring); ``"derived"`` by default.
         episode_length: ``T`` of the ``"zhao"`` rule (>= 1).
-        ema_coef: weight of the newest return in the moving averages of ``"relative"`` and
-            ``"zhao"``, in (0, 1].
+        ema_coef: weight of the newest value in the moving averages of ``"derived"``,
+            ``"relative"`` and ``"zhao"``, in (0, 1].
         return_scale: divisor of returns and target in the ``"zhao"`` rule (> 0), e.g. the
             maximum return ``R_max * T`` of the task.
 
@@ -143,7 +192,7 @@ class BetaController:
         beta_init: float = 0.4,
         beta_min: float = 0.0,
         beta_max: float = 1.0,
-        rule: str = "relative",
+        rule: str = "derived",
         episode_length: int = 1000,
         ema_coef: float = 0.05,
         return_scale: float = 1.0,
@@ -188,15 +237,37 @@ class BetaController:
         self.reset()
 
     def reset(self) -> None:
-        """Back to ``beta_init`` with no return history (e.g. for a new design)."""
+        """Back to ``beta_init`` with no return history at all (a new run)."""
         self.beta = self.beta_init
         self.last_return: float | None = None
         # Moving average of the returns ("relative", "zhao"), raw units.
         self.reference: float | None = None
-        # "relative": running mean absolute deviation (sum and weight of its bias correction).
+        # Running mean absolute deviation ("relative": from the reference; "derived": from the
+        # last return), as the sum and the weight of its bias correction.
         self.spread = 0.0
         self.spread_weight = 0.0
         self.n_updates = 0
+        # "derived": the best return of the finished designs and of the current one.
+        self.run_best: float | None = None
+        self.design_best: float | None = None
+
+    def start_design(self) -> None:
+        """A new design starts: beta back to ``beta_init``, no last return.
+
+        ``"derived"`` keeps what it has learnt of the run (the best return of the finished
+        designs, now including the one just finished, and the scale of the returns); every other
+        rule forgets its history, as :meth:`reset`.
+        """
+        if self.rule != "derived":
+            self.reset()
+            return
+        if self.design_best is not None:
+            self.run_best = (
+                self.design_best if self.run_best is None else max(self.run_best, self.design_best)
+            )
+        self.design_best = None
+        self.beta = self.beta_init
+        self.last_return = None
 
     def update(self, episode_return: float) -> float:
         """Apply the rule to one finished episode's return and return the new beta.
@@ -210,7 +281,9 @@ class BetaController:
         episode_return = float(episode_return)
         if not math.isfinite(episode_return):
             raise ValueError(f"episode_return must be a finite number, got {episode_return}")
-        if self.rule == "relative":
+        if self.rule == "derived":
+            self._derived(episode_return)
+        elif self.rule == "relative":
             self._relative(episode_return)
         elif self.rule in ("paper", "official"):
             derivative = (
@@ -232,6 +305,24 @@ class BetaController:
         self.beta = min(max(self.beta, self.beta_min), self.beta_max)
         self.n_updates += 1
         return self.beta
+
+    def _derived(self, episode_return: float) -> None:
+        c, last = self.ema_coef, self.last_return
+        if last is not None:
+            self.spread = (1.0 - c) * self.spread + c * abs(episode_return - last)
+            self.spread_weight = (1.0 - c) * self.spread_weight + c
+        scale = self.spread / self.spread_weight if self.spread_weight > 0.0 else 0.0
+        # A drop counts beyond one ordinary move, as a return within one move of the best counts
+        # as reached: neither term reacts to episode-to-episode noise.
+        drop = 0.0 if last is None else max(0.0, last - episode_return - scale)
+        if self.run_best is None:
+            error = -1.0  # no near-optimal level yet: the first design has to be improved
+        else:
+            error = _scaled_tanh(episode_return - (self.run_best - scale), scale)
+        step = self.kp * error + self.kd * _scaled_tanh(drop, scale)
+        self.beta += step
+        if self.design_best is None or episode_return > self.design_best:
+            self.design_best = episode_return
 
     def _relative(self, episode_return: float) -> None:
         if self.reference is None:  # the first return sets the reference, beta stays
@@ -270,3 +361,11 @@ class BetaController:
             f"last_return={self.last_return}, target_return={self.target_return}, "
             f"kp={self.kp}, kd={self.kd})"
         )
+
+
+def _scaled_tanh(value: float, scale: float) -> float:
+    """``tanh(value / scale)``; its limit, the sign of ``value``, for a zero scale (all returns
+    so far equal)."""
+    if scale > 0.0:
+        return math.tanh(value / scale)
+    return float((value > 0) - (value < 0))

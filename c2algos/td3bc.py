@@ -12,9 +12,11 @@ The MSE averages over batch and action dimensions and is computed on actions in 
 ``[-1, 1]`` space (what the tanh actor outputs and the replay buffer stores). ``mean|Q|`` is a
 constant (no gradient flows through it), chosen by ``q_normaliser``:
 
-* ``"policy"`` (default, Fujimoto): ``mean|Q1(s, pi(s))|`` -- the very values of the RL term.
-* ``"data"`` (the official C2 code, Eq. 9's denominator as printed): ``mean|Q1(s, a_data)|``,
-  reusing the critic's pre-update output of the same gradient step.
+* ``"policy"`` (:class:`TD3BC`'s default: Fujimoto's, and the official C2 code's population):
+  ``mean|Q1(s, pi(s))|`` -- the very values of the RL term.
+* ``"data"`` (:class:`~c2algos.adaptive_bc.AdaptiveBCTD3`'s default: Eqs. 9 and 12's
+  denominator as printed, and the official C2 code's individual): ``mean|Q1(s_i, a_i)|`` over
+  the batch's data actions, reusing the critic's pre-update output of the same gradient step.
 
 Neither choice costs a forward pass. Everything else (critic, targets, ``precision``) is
 :class:`c2algos.td3.TD3`'s.
@@ -78,8 +80,8 @@ class BCRegularisedTD3(TD3):
         policy: the policy model to use (``"MlpPolicy"``, ...).
         env: the env, or None for offline use (then pass ``observation_space`` and
             ``action_space``).
-        q_normaliser: ``"policy"`` (Fujimoto, default) or ``"data"`` (official C2 code), see
-            the module docstring.
+        q_normaliser: ``"policy"`` (Fujimoto, default here) or ``"data"`` (Eq. 12, the
+            default of ``AdaptiveBCTD3``), see the module docstring.
         learning_rate: Adam's learning rate (the paper's 3e-4), or a schedule.
         kwargs: the other arguments of :class:`c2algos.td3.TD3` (those of SB3's ``TD3``, plus
             ``precision``, ``observation_space``, ``action_space``).

@@ -73,17 +73,111 @@ def improving_then_noisy(n=40, seed=0):
     return np.clip(curve, 0, 10)
 
 
-def test_relative_rule_is_the_default_and_needs_no_target():
+def finished_design(controller, returns):
+    """Feed one design's returns and start the next design."""
+    run(controller, returns)
+    controller.start_design()
+    return controller
+
+
+# A first design that climbs to about 1000 with noise: the run's near-optimal level.
+FIRST_DESIGN = np.linspace(0.0, 1000.0, 30) + np.random.default_rng(3).normal(0.0, 30.0, 30)
+
+
+def climbing_far_below_the_target(controller):
+    """beta over a new design whose returns climb from far below the run's best."""
+    finished_design(controller, FIRST_DESIGN)
+    return np.asarray(run(controller, np.linspace(-2000.0, -500.0, 8)))
+
+
+def at_the_target(controller):
+    """beta over a new design whose returns sit at the best of the finished design."""
+    finished_design(controller, FIRST_DESIGN)
+    return np.asarray(run(controller, FIRST_DESIGN.max() + np.linspace(-5.0, 5.0, 10)))
+
+
+def test_eq13_intent_beta_falls_while_far_below_the_target():
+    # Eq. 13's intent: beta low "when the policy has to be significantly improved".
+    betas = climbing_far_below_the_target(BetaController())
+    assert np.all(np.diff(np.r_[0.4, betas])[betas > 0] < 0) and betas[-1] == 0.0
+
+
+def test_eq13_intent_beta_rises_at_the_target():
+    betas = at_the_target(BetaController())
+    steps = np.diff(np.r_[0.4, betas])
+    assert np.all(steps[betas < 1.0] > 0) and betas[-1] == 1.0  # it rises to its clip
+
+
+def test_relative_rule_reads_a_climb_from_far_below_as_near_optimal():
+    # Why "relative" is no longer the default: on the same climb its beta rises above its base
+    # (its reference is the design's own lagging average), the opposite of Eq. 13's intent.
+    betas = climbing_far_below_the_target(BetaController(rule="relative"))
+    assert betas[-1] > 0.4 + 0.2
+
+
+def test_derived_rule_is_the_default_and_needs_no_target():
     c = BetaController()
+    assert c.rule == "derived" and c.target_return is None and (c.kp, c.kd) == (0.1, 0.1)
+    # The first design: no finished design, no near-optimal level: the policy has to improve.
+    assert run(c, [5.0, 10.0, 20.0, 40.0]) == pytest.approx([0.3, 0.2, 0.1, 0.0])
+    c.start_design()
+    assert c.beta == 0.4 and c.run_best == 40.0 and c.last_return is None
+
+
+def test_derived_rule_a_drop_raises_beta():
+    climb = finished_design(BetaController(), FIRST_DESIGN)
+    drop = finished_design(BetaController(), FIRST_DESIGN)
+    run(climb, [0.0, 300.0, 600.0])
+    run(drop, [0.0, 1000.0, 600.0])  # the same last return, reached by a drop
+    assert drop.beta > climb.beta
+    only_d = finished_design(BetaController(kp=0.0), FIRST_DESIGN)
+    run(only_d, [800.0])
+    assert only_d.update(100.0) > only_d.update(100.0 + 1e-9) - 1e-12  # no drop: no change
+    assert only_d.beta > 0.4
+    # An ordinary episode-to-episode move is noise, not a drop.
+    noise = finished_design(BetaController(kp=0.0), FIRST_DESIGN)
+    run(noise, [500.0])
+    assert noise.update(490.0) == 0.4
+
+
+def test_derived_rule_gives_the_same_beta_trajectory_under_affine_rewards():
+    second = np.linspace(-300.0, 1200.0, 20) + np.random.default_rng(5).normal(0.0, 60.0, 20)
+
+    def trajectory(a, b):
+        c = BetaController()
+        betas = run(c, a * FIRST_DESIGN + b)
+        c.start_design()
+        return betas + run(c, a * second + b)
+
+    base = trajectory(1.0, 0.0)
+    np.testing.assert_allclose(trajectory(1000.0, 0.0), base, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(trajectory(0.01, -5000.0), base, rtol=1e-9, atol=1e-12)
+    assert min(base) == 0.0 and base[-1] > 0.2  # it moves both ways on these returns
+
+
+def test_start_design_keeps_what_derived_learnt_and_resets_the_others():
+    derived = finished_design(BetaController(), [0.0, 50.0, 100.0])
+    assert derived.run_best == 100.0 and derived.spread_weight > 0
+    relative = finished_design(BetaController(rule="relative"), [0.0, 50.0, 100.0])
+    fresh = BetaController(rule="relative")
+    assert relative.state_dict() == fresh.state_dict()
+    state = derived.state_dict()
+    restored = BetaController()
+    restored.load_state_dict(state)
+    assert restored.state_dict() == state
+
+
+def test_relative_rule_needs_no_target():
+    c = BetaController(rule="relative")
     assert c.rule == "relative" and c.target_return is None and (c.kp, c.kd) == (0.25, 0.3)
     assert c.update(-3.0) == 0.4  # the first return only sets the reference
     assert c.update(-3.0) == 0.4  # no spread yet: nothing to compare with
     above = c.update(5.0)
     assert above > 0.4  # above the design's running level: more BC, as Eq. 13 above target
-    below = BetaController()
+    below = BetaController(rule="relative")
     run(below, [5.0, 5.0])
     fallen = below.update(-3.0)  # below the level, and a drop since the last episode
-    no_drop = BetaController(kd=0.0)
+    no_drop = BetaController(rule="relative", kd=0.0)
     run(no_drop, [5.0, 5.0])
     # Below the level alone lowers beta; the drop raises it (Kd > Kp, as in the paper).
     assert no_drop.update(-3.0) < 0.4 < fallen
@@ -91,9 +185,9 @@ def test_relative_rule_is_the_default_and_needs_no_target():
 
 def test_relative_rule_gives_the_same_beta_at_any_reward_scale():
     returns = improving_then_noisy()
-    small = run(BetaController(), returns)  # returns ~0..10
-    large = run(BetaController(), 1000.0 * returns)  # ~0..10000
-    shifted = run(BetaController(), 900.0 * returns + 1000.0)  # ~1000..10000
+    small = run(BetaController(rule="relative"), returns)  # returns ~0..10
+    large = run(BetaController(rule="relative"), 1000.0 * returns)  # ~0..10000
+    shifted = run(BetaController(rule="relative"), 900.0 * returns + 1000.0)  # ~1000..10000
     np.testing.assert_allclose(large, small, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(shifted, small, rtol=1e-9, atol=1e-12)
     betas = np.asarray(small[1:])
@@ -107,7 +201,7 @@ def test_relative_rule_gives_the_same_beta_at_any_reward_scale():
 def test_relative_rule_does_not_drift_with_the_number_of_episodes():
     # A long noisy plateau: the paper's rule accumulates, this one stays around beta_init.
     returns = np.random.default_rng(1).normal(100.0, 5.0, 2000)
-    betas = np.asarray(run(BetaController(), returns))
+    betas = np.asarray(run(BetaController(rule="relative"), returns))
     assert abs(betas[1000:].mean() - betas[100:1000].mean()) < 0.02
     assert betas.min() > 0.15 and betas.max() < 0.95
 
@@ -117,9 +211,9 @@ def test_while_returns_improve_relative_beta_rises_and_official_beta_falls():
     # sit above their lagging moving average, so the relative rule raises beta above its base,
     # while the official rule, with a target above every return, lowers it.
     returns = np.linspace(0.0, 3000.0, 40) + np.random.default_rng(0).normal(0.0, 200.0, 40)
-    relative = np.asarray(run(BetaController(), returns))
+    relative = np.asarray(run(BetaController(rule="relative"), returns))
     official = np.asarray(run(BetaController(rule="official", target_return=10000.0), returns))
-    no_drop = np.asarray(run(BetaController(kd=0.0), returns))
+    no_drop = np.asarray(run(BetaController(rule="relative", kd=0.0), returns))
     assert np.mean(no_drop[1:] > 0.4) > 0.8  # the proportional term alone: mostly positive
     assert relative[1:].mean() > 0.5 and official.max() < 0.4
     assert official[-1] > official[1]  # nearer the target, a stronger term
@@ -249,11 +343,14 @@ def test_save_load_restores_controller_and_predictions(tmp_path):
 
 
 def test_defaults_construct_and_learn():
-    # Like every SB3 algorithm: no controller to configure (the "relative" rule by default).
+    # Like every SB3 algorithm: no controller to configure (the "derived" rule by default, Eq.
+    # 12's data-action Q normaliser).
     model = AdaptiveBCTD3("MlpPolicy", gym.make("Pendulum-v1"))
+    assert model.q_normaliser == "data"
     model.learn(1000)  # five 200-step episodes
-    assert model.beta_controller.rule == "relative" and model.beta_controller.n_updates == 5
-    assert 0.0 < model.beta < 1.0 and model.beta != 0.4
+    assert model.beta_controller.rule == "derived" and model.beta_controller.n_updates == 5
+    # One design, none finished: its returns count as far below the target, beta falls.
+    assert model.beta < 0.4
     model = AdaptiveBCTD3(
         "MlpPolicy",
         "Pendulum-v1",

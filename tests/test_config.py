@@ -33,7 +33,7 @@ def test_defaults_are_the_papers_values():
     assert json.loads(json.dumps(paper.to_dict()))["profile"] == "paper"
     # The paper profile is the defaults but for the rule of beta.
     assert set(load_profile("paper")[1]) == {"description", "beta_rule"}
-    assert RunConfig().beta_rule == "relative"
+    assert (RunConfig().beta_rule, RunConfig().q_normaliser) == ("derived", "data")
 
 
 def test_profiles_list_only_what_differs():
@@ -103,3 +103,48 @@ def test_invalid_config_values_are_named(overrides, message):
 def test_unknown_profile():
     with pytest.raises(ValueError, match="unknown profile 'huge'"):
         resolve_config("C2HalfCheetah-v0", "c2", "huge")
+
+
+def test_a_saved_config_without_a_new_key_reads_as_what_its_run_did():
+    # Runs saved before q_normaliser existed normalised the individual's Q with pi(s).
+    saved = resolve_config("C2HalfCheetah-v0", "c2", "smoke").to_dict()
+    del saved["q_normaliser"]
+    assert RunConfig.from_saved(saved).q_normaliser == "policy"
+    assert RunConfig.from_dict(saved).q_normaliser == "data"  # a new config: the default
+    saved["q_normaliser"] = "data"
+    assert RunConfig.from_saved(saved).q_normaliser == "data"
+
+
+def test_the_official_method_applies_its_settings_under_explicit_overrides():
+    from c2algos.codesign.methods import OFFICIAL_C2_SETTINGS
+
+    official = resolve_config("C2HalfCheetah-v0", "c2_official", "tenth")
+    for key, value in OFFICIAL_C2_SETTINGS.items():
+        assert getattr(official, key) == value, key
+    # R_target 10000 (the official code's HalfCheetah value), not envs.toml's 5 per step.
+    assert official.beta_target_return == 10000.0 and official.net_arch == [128, 128]
+    paper = resolve_config("C2HalfCheetah-v0", "c2", "tenth")
+    assert (paper.policy_delay, paper.clear_ind_buffer, paper.grad_clamp) == (1, True, None)
+    mine = resolve_config("C2HalfCheetah-v0", "c2_official", "tenth", overrides={"policy_delay": 3})
+    assert mine.policy_delay == 3 and mine.grad_clamp == 1.0
+
+
+def test_method_settings_must_be_config_keys():
+    from c2algos.codesign import MethodSpec
+
+    with pytest.raises(ValueError, match=r"settings \['polcy_delay'\] are no config keys"):
+        MethodSpec("x", "x", "td3", "td3", "bo", settings={"polcy_delay": 2})
+
+
+@pytest.mark.parametrize(
+    "key, value, match",
+    [
+        ("q_normaliser", "mean", r"q_normaliser = 'mean' must be one of \['policy', 'data'\]"),
+        ("grad_clamp", 0.0, r"grad_clamp = 0.0 is outside the allowed range \(0.0, inf\]"),
+        ("probe_designs", -1, r"probe_designs = -1 is outside the allowed range \[0, inf\]"),
+        ("clear_ind_buffer", "no", r"clear_ind_buffer = 'no' must be of type bool"),
+    ],
+)
+def test_new_keys_are_validated(key, value, match):
+    with pytest.raises(ValueError, match=match):
+        resolve_config("C2HalfCheetah-v0", "c2", "smoke", overrides={key: value})

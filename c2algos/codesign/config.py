@@ -10,6 +10,10 @@ differs from these defaults) all read this one field list, so a new hyperparamet
 
 Registries that name things (methods, samplers, beta rules) are read at validation time, so a
 method registered by a user is valid as soon as it is registered.
+
+A field added after runs were saved whose default is not what those runs did carries a
+``legacy`` value: :meth:`RunConfig.from_saved` reads a saved config that lacks the key with it,
+so an old ``config.json`` still says what ran.
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ def hp(
     open_low: bool = False,
     choices: Callable[[], Sequence[str]] | Sequence[str] | None = None,
     kind: type | None = None,
+    legacy: Any = _MISSING,
 ) -> Any:
     """A config field: ``default``, a one-line ``doc`` and its allowed values.
 
@@ -46,6 +51,8 @@ def hp(
         open_low: whether ``low`` itself is excluded.
         choices: allowed strings, or a function returning them (read from a registry).
         kind: the value's type where the default does not show it (``None`` defaults).
+        legacy: what a saved config without this field ran with, where that is not ``default``
+            (see :meth:`RunConfig.from_saved`).
     """
     meta = {
         "doc": doc,
@@ -54,6 +61,7 @@ def hp(
         "open_low": open_low,
         "choices": choices,
         "kind": kind or type(default),
+        "legacy": legacy,
     }
     if isinstance(default, list | dict):
         return dataclasses.field(default_factory=lambda: _copy(default), metadata=meta)
@@ -84,6 +92,12 @@ def _beta_rules() -> Sequence[str]:
     from c2algos.beta import RULES
 
     return sorted(RULES)
+
+
+def _q_normalisers() -> Sequence[str]:
+    from c2algos.td3bc import Q_NORMALISERS
+
+    return Q_NORMALISERS
 
 
 def _actor_squashes() -> Sequence[str]:
@@ -156,15 +170,33 @@ class RunConfig:
         open_low=True,
         kind=float,
     )
+    grad_clamp: float = hp(
+        None,
+        "element-wise clamp of every gradient of the TD3-family networks (None: none; the "
+        "official code: 1.0)",
+        low=0.0,
+        open_low=True,
+        kind=float,
+    )
     ind_buffer_size: int = hp(1_000_000, "capacity of D_ind", low=1)
     pop_buffer_size: int = hp(10_000_000, "capacity of D_pop", low=1)
     init_buffer_size: int = hp(1_000_000, "capacity of D_init", low=1)
+    clear_ind_buffer: bool = hp(
+        True, "empty D_ind at each new design (Algorithm 1; the official code never does)"
+    )
     # --- behaviour cloning (Eqs. 9, 12, 13)
     alpha: float = hp(0.4, "BC weight of the population's TD3+BC (Eq. 9)", low=0.0)
     beta_rule: str = hp(
-        "relative",
+        "derived",
         "update rule of the adaptive BC weight (c2algos.beta; 'paper': Eq. 13 as written)",
         choices=_beta_rules,
+    )
+    q_normaliser: str = hp(
+        "data",
+        "mean|Q| of the individual's actor loss (Eq. 12): 'data' over the batch's actions, "
+        "'policy' over pi(s) (the population always uses 'policy', as TD3+BC)",
+        choices=_q_normalisers,
+        legacy="policy",
     )
     beta_init: float = hp(0.4, "BC weight of the individual at the start of a design", low=0.0)
     beta_kp: float = hp(
@@ -196,6 +228,12 @@ class RunConfig:
     eval_population: bool = hp(
         False, "also evaluate the population policy on each design (ablation figures)"
     )
+    probe_designs: int = hp(
+        0,
+        "held-out designs scored by the surrogate and tried zero-shot by the population after "
+        "each design iteration (c2algos.codesign.probe; 0: no probe)",
+        low=0,
+    )
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -218,6 +256,17 @@ class RunConfig:
             rule=rule or self.beta_rule,
             episode_length=self.episode_length,
         )
+
+    @classmethod
+    def from_saved(cls, values: dict[str, Any]) -> RunConfig:
+        """A validated config from a run's saved config (``config.json``): a field the saved
+        config lacks (the run predates it) takes its ``legacy`` value, what that run did."""
+        legacy = {
+            f.name: f.metadata["legacy"]
+            for f in dataclasses.fields(cls)
+            if f.metadata["legacy"] is not _MISSING and f.name not in values
+        }
+        return cls.from_dict({**values, **legacy})
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> RunConfig:

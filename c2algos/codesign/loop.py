@@ -8,7 +8,9 @@ Design iteration ``i``:
 2. start it: empty D_ind, initialise the individual from the population;
 3. train: per episode collect (the first ``pop_warmup_episodes`` with the population policy),
    store, update beta, update both networks;
-4. evaluate the individual (and, with ``eval_population``, the population) deterministically.
+4. evaluate the individual (and, with ``eval_population``, the population) deterministically;
+5. with ``probe_designs``, score held-out probe designs with the surrogate and try them
+   zero-shot (:mod:`c2algos.codesign.probe`), reported before the design record.
 
 :class:`CoDesign` reads and writes no files: it reports every finished episode and design
 iteration to a :class:`CoDesignCallback` and exposes its whole state as a ``state_dict`` of
@@ -31,6 +33,7 @@ import torch as th
 
 from c2algos.codesign.config import RunConfig
 from c2algos.codesign.methods import get_method
+from c2algos.codesign.probe import SurrogateProbe, probe_designs
 from c2algos.codesign.search import optuna_search, pso_search
 from c2algos.codesign.trainer import Chunk, ConcurrentTrainer
 
@@ -139,6 +142,10 @@ class CoDesignCallback(Protocol):
     def on_design(self, record: dict[str, Any], is_best: bool) -> None:
         """A design iteration finished: its record (``is_best``: the best so far)."""
 
+    def on_probe(self, record: dict[str, Any]) -> None:
+        """With ``probe_designs``: the surrogate probe of the iteration about to be reported
+        (just before its :meth:`on_design`). Optional: a callback without it gets none."""
+
     def should_stop(self) -> bool:
         """Asked after each episode and design: ``True`` stops :meth:`CoDesign.run` there."""
 
@@ -184,6 +191,15 @@ class CoDesign:
         th.manual_seed(config.seed)
         self.trainer = ConcurrentTrainer(self.env, self.method, config, self.device, log_dir)
         self.progress = Progress()
+        self.probe = None
+        if config.probe_designs:
+            self.probe = SurrogateProbe(
+                probe_designs(config.env_id, self.space.low, self.space.high, config.probe_designs),
+                lambda: make_env(config),
+                gamma=config.gamma,
+                n_states=config.surrogate_states,
+                seed=config.seed,
+            )
 
     @property
     def follows_sequence(self) -> bool:
@@ -216,9 +232,11 @@ class CoDesign:
         self.progress = Progress(**state["progress"])
         self.trainer.load_state_dict(state["trainer"])
         p = self.progress
+        keep_all = not self.config.clear_ind_buffer  # D_ind holds every design's episodes
         for iteration, chunk in chunks:
             self.trainer.add_chunk(
-                chunk, current_design=(iteration == p.iteration and p.design is not None)
+                chunk,
+                current_design=keep_all or (iteration == p.iteration and p.design is not None),
             )
         if p.design is not None:
             self.env.unwrapped.set_morph(p.design["morph"])
@@ -379,6 +397,16 @@ class CoDesign:
                 return False
         record = self._evaluate_design()
         record["wall_time_s"] = p.iteration_wall_s + time.perf_counter() - mark
+        on_probe = getattr(callback, "on_probe", None)
+        if self.probe is not None and on_probe is not None:
+            on_probe(
+                self.probe.measure(
+                    trainer.surrogate_model,
+                    trainer.d_init.sample,
+                    trainer.morph_slice,
+                    p.iteration,
+                )
+            )
         is_best = p.best is None or record["eval_return"] > p.best["eval_return"]
         if is_best:
             p.best = {k: record[k] for k in ("iteration", "morph", "eval_return")}
@@ -419,3 +447,5 @@ class CoDesign:
 
     def close(self) -> None:
         self.env.close()
+        if self.probe is not None:
+            self.probe.close()

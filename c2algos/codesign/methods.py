@@ -24,7 +24,12 @@ c2_no_copy            td3              td3bc       no    bo                ablat
 c2_direct_copy        td3              td3bc       yes   bo                ablation
 c2_fixed_bc           fixed_bc         td3bc       yes   bo                ablation
 c2_single             td3              (single)    no    bo                ablation
+c2_official           adaptive_bc      td3bc       yes   bo (gp-ucb)       official code
 ====================  ===============  ==========  ====  ================  =========
+
+A method may also fix config values (``MethodSpec.settings``): ``c2_official`` is C2 with the
+official code's settings where they differ from the paper (:data:`OFFICIAL_C2_SETTINGS`).
+``c2 run`` applies them over the profile; an explicit ``--override`` still wins.
 
 The population ablations follow the paper ("to ensure fairness, the individual network is
 trained using TD3 and its parameters are not initialized by the population network"): compare
@@ -43,16 +48,18 @@ every method follow it.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from functools import partial
+from types import MappingProxyType
+from typing import Any
 
 import gymnasium as gym
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from c2algos.adaptive_bc import AdaptiveBCTD3
 from c2algos.bcq import BCQ
-from c2algos.codesign.config import RunConfig
+from c2algos.codesign.config import RunConfig, field_names
 from c2algos.sac import SAC
 from c2algos.td3 import TD3
 from c2algos.td3bc import TD3BC
@@ -77,14 +84,18 @@ def _td3_kwargs(config: RunConfig, device: str) -> dict:
         precision=config.precision,
         actor_squash=config.actor_squash,
         actor_output_init=config.actor_output_init,
+        grad_clamp=config.grad_clamp,
         verbose=0,
     )
 
 
 def _bc_td3(env, config, device, rule=None):
-    controller = config.beta_controller(rule)
     return AdaptiveBCTD3(
-        "MlpPolicy", env, beta_controller=controller, **_td3_kwargs(config, device)
+        "MlpPolicy",
+        env,
+        beta_controller=config.beta_controller(rule),
+        q_normaliser=config.q_normaliser,
+        **_td3_kwargs(config, device),
     )
 
 
@@ -105,6 +116,7 @@ def _off_policy_kwargs(config: RunConfig, device: str) -> dict:
         "target_noise_clip",
         "actor_squash",
         "actor_output_init",
+        "grad_clamp",
     ):
         kwargs.pop(key)
     return kwargs
@@ -145,6 +157,8 @@ class MethodSpec:
     search: str
     copy_population: bool = True
     sampler: str | None = None  # None: the config's search_sampler
+    # Config values the method fixes (applied over the profile, under explicit overrides).
+    settings: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for role in ("individual", "population"):
@@ -155,6 +169,10 @@ class MethodSpec:
             raise ValueError("a single-network method (population=None) cannot copy the population")
         if self.search not in SEARCHES:
             raise ValueError(f"search = {self.search!r} must be one of {SEARCHES}")
+        unknown = sorted(set(self.settings) - set(field_names()))
+        if unknown:
+            raise ValueError(f"settings {unknown} are no config keys; known: {field_names()}")
+        object.__setattr__(self, "settings", MappingProxyType(dict(self.settings)))
 
 
 METHODS: dict[str, MethodSpec] = {}
@@ -173,6 +191,43 @@ def get_method(name: str) -> MethodSpec:
         raise ValueError(f"unknown method {name!r}; choose one of {sorted(METHODS)}")
     return METHODS[name]
 
+
+OFFICIAL_C2_SETTINGS: Mapping[str, Any] = MappingProxyType(
+    {
+        "policy_delay": 2,
+        "grad_clamp": 1.0,
+        "clear_ind_buffer": False,
+        "alternate_random_designs": True,
+        "beta_rule": "official",
+        "beta_target_return": 10000.0,
+        "q_normaliser": "data",
+    }
+)
+"""The official C2 code's settings (github chenci107/c2-concurrent-networks-for-co-design,
+HalfCheetah only) where they differ from the paper, as the ``c2_official`` method applies them:
+
+* ``policy_delay`` 2 (TD3's; the paper's table lists 1);
+* ``grad_clamp`` 1.0: every gradient element of both networks' actors and critics clamped to
+  [-1, 1] (``RL/TD3.py`` registers the hooks);
+* ``clear_ind_buffer`` off: D_ind is a sliding window never emptied (Algorithm 1 empties it at
+  each new design);
+* ``alternate_random_designs``: after the initial designs, optimised and uniformly random
+  designs alternate (as Luck et al.'s Coadaptation does);
+* ``beta_rule = "official"`` with ``beta_target_return`` 10000: beta is 0.4 plus Eq. 13's two
+  terms, recomputed rather than accumulated, with the code's HalfCheetah target (on another
+  robot set ``beta_target_return`` yourself: the code has no other robot);
+* ``q_normaliser = "data"``: the individual's mean|Q1(s_i, a_i)| (``td3_adapt_rlkit.py``), as
+  Eq. 12 writes it and as this project's default also is now; its population normalises with
+  |Q1(s, pi(s))| (``td3bc_rlkit.py``), as ours does.
+
+One deviation of the official code is *not* copied: its Bayesian optimisation maximises -Q, so it
+searches for the design with the lowest surrogate value; ``c2_official`` maximises Q, as the
+paper's Eq. 10 says. Also not copied: fresh Adam states at each new design and a fixed
+``random_state=1`` in every BO call. Bounds: the official HalfCheetah box is [0.5, 1.5] except
+the sixth scale (front foot), [0.8, 1.5]; C2HalfCheetah-v0's box (``morph_space``) is
+[0.5, 1.5] for all six, the committed runs' box, and ``c2_official`` does not change it (a
+front foot at 0.5-0.8 is reachable here, not there).
+"""
 
 for _spec in (
     MethodSpec(
@@ -233,6 +288,15 @@ for _spec in (
         None,
         "bo",
         copy_population=False,
+    ),
+    MethodSpec(
+        "c2_official",
+        "C2 with the official code's settings (policy delay 2, gradient clamp, D_ind kept, "
+        "alternating random designs, its beta rule)",
+        "adaptive_bc",
+        "td3bc",
+        "bo",
+        settings=OFFICIAL_C2_SETTINGS,
     ),
 ):
     register_method(_spec)

@@ -12,7 +12,6 @@ The trainer talks to the env only through Gymnasium and the design-space contrac
 
 from __future__ import annotations
 
-import copy
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -134,7 +133,6 @@ class ConcurrentTrainer:
                 config.ind_buffer_size, env.observation_space, env.action_space, device
             )
         self.individual = self._new_individual()
-        self._beta_initial = self._beta_state()
         self.rng = np.random.default_rng(config.seed)  # exploration noise
         self.timing: dict[str, float] = defaultdict(float)
 
@@ -145,10 +143,6 @@ class ConcurrentTrainer:
         model.replay_buffer = MixedSampler(self.d_ind, self.d_pop, mix) if mix > 0 else self.d_ind
         model.set_logger(make_logger(self.log_dir and self.log_dir / "individual"))
         return model
-
-    def _beta_state(self) -> dict[str, Any] | None:
-        controller = getattr(self.individual, "beta_controller", None)
-        return None if controller is None else copy.deepcopy(controller.state_dict())
 
     @property
     def surrogate_model(self) -> BaseAlgorithm:
@@ -161,17 +155,23 @@ class ConcurrentTrainer:
         return None if controller is None else float(controller.beta)
 
     def start_design(self, morph: np.ndarray) -> None:
-        """Switch to a new design: empty D_ind, initialise the individual, reset beta."""
+        """Switch to a new design: empty D_ind (unless ``clear_ind_buffer`` is off), initialise
+        the individual, start beta's design (:meth:`~c2algos.beta.BetaController.start_design`:
+        what a rule keeps of the run stays, also with a fresh individual)."""
         self.env.unwrapped.set_morph(morph)
         if self.population is None:
             return
-        self.d_ind.reset()
+        if self.config.clear_ind_buffer:
+            self.d_ind.reset()
+        controller = getattr(self.individual, "beta_controller", None)
         if self.method.copy_population:
             copy_weights(self.population, self.individual)
         else:
             self.individual = self._new_individual()
-        if self._beta_initial is not None:
-            self.individual.beta_controller.load_state_dict(copy.deepcopy(self._beta_initial))
+            if controller is not None:
+                self.individual.beta_controller = controller
+        if controller is not None:
+            controller.start_design()
 
     # ------------------------------------------------------------------ acting
     def rollout(self, seed: int, model: BaseAlgorithm | None = None, explore: bool = True) -> Chunk:
