@@ -8,27 +8,47 @@ computed by hand.
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 import statistics
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from scipy import stats as sps
 
+import c2envs  # noqa: F401  (registers the env ids the runs name)
+from c2algos.codesign import RunConfig
+from c2algos.codesign.loop import eval_seeds
 from c2bench.leaderboard import cli as bench_cli
 from c2bench.leaderboard.aggregate import best_so_far, build_report, table_columns
 from c2bench.leaderboard.experiment import EXPERIMENT_JSON, parse_experiment, run_dir_for
 from c2bench.leaderboard.paper_table import PAPER_P_VALUES
 from c2bench.leaderboard.reading import read_runs
+from c2bench.leaderboard.render import (
+    ablation_sentence,
+    initial_note,
+    ordering_sentence,
+    settings_lines,
+)
 from c2bench.leaderboard.report import ReportProblems, write_report
 from c2bench.rundir import RunDirectory
 
 HC = "C2HalfCheetah-v0"
 QUAD = "C2Quadruped-v0"
-CHEETAH_NAMES = ("bthigh", "bshin")
-QUAD_NAMES = ("body_length", "front_leg_length", "rear_leg_length")
+OTHER = "C2Hopper-v0"  # an env of ours the paper's table lacks
+
+
+@functools.cache
+def morph_names(env_id: str) -> tuple[str, ...]:
+    """The env's design coordinates (a run's designs name exactly these)."""
+    env = gym.make(env_id)
+    try:
+        return tuple(env.unwrapped.morph_names)
+    finally:
+        env.close()
 
 
 def write_run(
@@ -39,7 +59,6 @@ def write_run(
     returns: list[float],
     *,
     complete: bool = True,
-    names: tuple[str, ...] = CHEETAH_NAMES,
     n_initial: int = 2,
     episodes: int = 2,
     profile: str = "smoke",
@@ -49,7 +68,9 @@ def write_run(
     population=None,
     source: str = "optimized",
 ) -> RunDirectory:
-    """A run directory as ``c2 run`` writes it, through RunDirectory's writers.
+    """A run directory as ``c2 run`` writes it, through RunDirectory's writers, consistent in
+    itself (a complete run has ``design_iterations`` records, the env's design coordinates,
+    the loop's evaluation seeds, ``env_steps`` that sum the episode lengths).
 
     Design iteration i has ``episodes`` training episodes of 100 steps; their returns are
     ``episode_returns(i, e)`` (default ``returns[i] - 1 + e``), their beta ``betas(i, e)``
@@ -64,7 +85,7 @@ def write_run(
             "seed": seed,
             "profile": profile,
             "device": "cpu",
-            "design_iterations": 4,
+            "design_iterations": len(returns) if complete else max(4, len(returns)),
             "n_initial_designs": n_initial,
             "initial_episodes": episodes,
             "episodes_per_design": episodes,
@@ -76,6 +97,7 @@ def write_run(
         }
     )
     rng = np.random.default_rng(seed)
+    names = morph_names(env_id)
     for i, ret in enumerate(returns):
         morph = dict(zip(names, rng.uniform(0.5, 1.5, len(names)).tolist(), strict=True))
         for e in range(episodes):
@@ -97,7 +119,7 @@ def write_run(
                 "surrogate": None if i < n_initial else 1.0,
                 "eval_return": ret,
                 "eval_returns": [ret],
-                "eval_seeds": [0],
+                "eval_seeds": eval_seeds(RunConfig(seed=seed, eval_episodes=1), i),
                 "eval_return_population": None if population is None else population[i],
                 "episodes": episodes,
                 "env_steps": 100 * episodes * (i + 1),
@@ -144,15 +166,18 @@ def sweep(tmp_path: Path) -> Path:
 def test_table_columns_are_0_based() -> None:
     assert table_columns(0) == []
     assert table_columns(1) == [0]
-    assert table_columns(3) == [1, 2]
+    assert table_columns(3) == [0, 1, 2]  # a short run shows every iteration its mean uses
+    assert table_columns(10) == list(range(10))
     assert table_columns(20) == list(range(1, 20, 2))  # the paper's #2 .. #20
+    assert table_columns(12) == [1, 3, 5, 7, 9, 11]
+    assert table_columns(13) == [1, 3, 5, 7, 9, 11, 12]  # and the last one
 
 
 def test_report_statistics(sweep: Path) -> None:
     report = build_report(sweep)
     assert report.problems == []
     (table,) = report.tables
-    assert table.columns == [1, 3]
+    assert table.columns == [0, 1, 2, 3]
     c2, rnd = table.methods["c2"], table.methods["random"]
     assert (c2.cells[1].mean, c2.cells[1].std, c2.cells[1].n) == (3.0, 1.0, 3)
     assert c2.cells[3].mean == 6.0 and c2.cells[3].std == pytest.approx(math.sqrt(7.0))
@@ -175,10 +200,15 @@ def test_report_statistics(sweep: Path) -> None:
     assert comparison.p_all == pytest.approx(every)
     assert comparison.paper_p_value == PAPER_P_VALUES[HC][("c2", "random")]
     assert table.ordering == ["c2", "random"]
-    assert "**The paper's ordering c2 > random appears**" in table.ordering_sentence
-    assert f"c2 vs random: p = {later:.4f}" in table.ordering_sentence
+    assert later < 0.05  # 3 and 2 seeds, far apart: the one case where "appears" is said
+    sentence = ordering_sentence(table)
+    assert "**The paper's ordering c2 > random appears**" in sentence
+    assert f"c2 vs random: c2 > random appears (p = {later:.4f})" in sentence
     # seed 2 of random (partial) got 5.0 on its first design, c2 3.0: said, not hidden
-    assert "identical eval returns in 2 of 3 shared seeds" in table.initial_note
+    note = initial_note(table)
+    assert "c2 and random start from the same initial designs" in note
+    assert "identical eval returns in 2 of 3 shared seeds" in note
+    assert "differ before their searches chose any design" in note
     assert [r.seed for r in table.empty_runs] == [3]
     assert report.missing == [f"{HC}/c2/seed3"]
 
@@ -191,17 +221,21 @@ def test_ordering_sentence_says_when_the_paper_ordering_does_not_appear(tmp_path
                 [10.0, 10.0, later + seed, later],
             )  # fmt: skip
     (table,) = build_report(tmp_path).tables
-    sentence = table.ordering_sentence
+    sentence = ordering_sentence(table)
     assert "**The paper's ordering c2 > coadapt_tb > random does not appear**" in sentence
     assert "coadapt_tb (3.25) > random (2.25) > c2 (1.25)" in sentence
-    assert "c2 vs coadapt_tb: p =" in sentence and "coadapt_tb vs random: p =" in sentence
+    p = sps.ttest_ind([1.5, 1.0], [3.5, 3.0], equal_var=False).pvalue
+    assert p < 0.05  # c2's later means (1.5, 1.0) against coadapt_tb's (3.5, 3.0)
+    assert f"c2 vs coadapt_tb: reversed: coadapt_tb > c2, significant (p = {p:.4f})" in sentence
+    p = sps.ttest_ind([3.5, 3.0], [2.5, 2.0], equal_var=False).pvalue
+    assert f"coadapt_tb vs random: same order, not significant (p = {p:.4f})" in sentence
 
 
 def test_no_paper_ordering_for_an_env_the_paper_lacks(tmp_path: Path) -> None:
     for method in ("c2", "random"):
-        write_run(tmp_path / method, "Other-v0", method, 0, [1.0, 2.0, 3.0])
+        write_run(tmp_path / method, OTHER, method, 0, [1.0, 2.0, 3.0])
     (table,) = build_report(tmp_path).tables
-    assert table.ordering_sentence == "The paper reports no results for this env."
+    assert ordering_sentence(table) == "The paper reports no results for this env."
     write_report(tmp_path, plots=False)
     assert "The paper's table" not in (tmp_path / "LEADERBOARD.md").read_text()
 
@@ -279,8 +313,11 @@ def test_population_ablation_checks_the_paper_claim(tmp_path: Path) -> None:
     assert claims[("c2_no_copy", "c2_pop_bcq")].p_value == pytest.approx(
         sps.ttest_ind([6.0, 8.0], [2.0, 3.0], equal_var=False).pvalue
     )
-    assert "**the paper's claim appears**" in ab.sentence
-    assert table.ordering_sentence == ""  # not the paper's table protocol
+    # every claim holds; c2_no_copy vs c2_pop_td3 (6, 8 vs 4, 5) is not significant
+    assert claims[("c2_no_copy", "c2_pop_td3")].p_value > 0.05
+    assert "**the paper's claim appears**" not in ablation_sentence(ab)
+    assert "**the paper's claim: same order, not significant** (" in ablation_sentence(ab)
+    assert ordering_sentence(table) == ""  # not the paper's table protocol
     md_path = tmp_path / "LEADERBOARD.md"
     write_report(tmp_path)
     md = md_path.read_text()
@@ -293,7 +330,7 @@ def test_population_ablation_checks_the_paper_claim(tmp_path: Path) -> None:
 def test_ablation_claim_that_does_not_appear(tmp_path: Path) -> None:
     _ablation_runs(tmp_path, {"c2_no_copy": [1.0, 2.0], "c2_pop_td3": [3.0, 4.0]})
     (table,) = build_report(tmp_path).tables
-    assert "**the paper's claim does not appear** (0 of 3" in table.ablation.sentence
+    assert "**the paper's claim does not appear** (0 of 3" in ablation_sentence(table.ablation)
 
 
 def test_an_ablation_with_one_method_so_far_says_so(tmp_path: Path) -> None:
@@ -301,7 +338,7 @@ def test_an_ablation_with_one_method_so_far_says_so(tmp_path: Path) -> None:
     _ablation_runs(tmp_path, {"c2_no_copy": [1.0, 2.0]})
     (table,) = build_report(tmp_path).tables
     assert table.ablation.methods["c2_no_copy"].score == {0: 2.0, 1: 3.0}
-    assert table.ablation.sentence.endswith("too few methods or iterations to compare.")
+    assert ablation_sentence(table.ablation).endswith("too few methods or iterations to compare.")
 
 
 def test_a_control_arm_joins_the_tables_of_the_group_it_repeats(tmp_path: Path) -> None:
@@ -333,8 +370,9 @@ def test_a_control_arm_joins_the_tables_of_the_group_it_repeats(tmp_path: Path) 
     assert p[("change/c2", "c2")] == pytest.approx(
         sps.ttest_ind([14 / 3, 6.0], [10 / 3, 4.0], equal_var=False).pvalue
     )  # each seed's mean eval return over its 3 designs, (0 + 2 score) / 3
-    assert '`beta_rule`: c2 "relative", c2_no_copy "relative", change/c2 "official"' in (
-        table.settings
+    default = json.dumps(RunConfig().beta_rule)
+    assert f'`beta_rule`: c2 {default}, c2_no_copy {default}, change/c2 "official"' in (
+        settings_lines(table)
     )  # what sets the arm apart (a key a run predates counts at its default)
     arm = table.ablation.methods["change/c2"]
     assert arm.label == "Adaptive Term [change]" and arm.score == {0: 7.0, 1: 9.0}  # designs 1-2
@@ -419,16 +457,18 @@ def test_a_budget_difference_under_one_profile_is_flagged(tmp_path: Path) -> Non
 def test_a_key_a_run_predates_counts_at_its_default(tmp_path: Path) -> None:
     # c2 was saved before actor_squash and beta_rule existed; random has both, at their
     # defaults, and a genuinely different ind_pop_mix.
+    default = RunConfig()
     for seed in (0, 1):
         write_run(tmp_path / f"c2{seed}", HC, "c2", seed, [1.0, 2.0, 3.0, 4.0])
         write_run(
             tmp_path / f"random{seed}", HC, "random", seed, [1.0, 2.0, 3.0, 4.0],
-            config={"actor_squash": "tanh", "beta_rule": "relative", "ind_pop_mix": 0.2},
+            config={"actor_squash": default.actor_squash, "beta_rule": default.beta_rule,
+                    "ind_pop_mix": 0.2},
         )  # fmt: skip
     report = build_report(tmp_path)
     assert report.problems == []
     (table,) = report.tables
-    assert table.settings == ["`ind_pop_mix`: c2 0.1, random 0.2"]
+    assert settings_lines(table) == ["`ind_pop_mix`: c2 0.1, random 0.2"]
 
 
 @pytest.mark.parametrize(
@@ -497,29 +537,33 @@ def test_complete_only_leaves_out_the_runs_in_progress(sweep: Path) -> None:
 
 # ----------------------------------------------------------------------------- files, plots
 def test_report_files_and_plots(sweep: Path) -> None:
+    write_experiment(
+        sweep,
+        {"name": "synthetic", "profile": "smoke", "envs": [HC, QUAD],
+         "methods": ["c2", "random", "c2_single"], "seeds": [0, 1, 2, 3]},
+    )  # fmt: skip
     for seed in (0, 1):
         write_run(run_dir_for(sweep, "", HC, "c2_single", seed), HC, "c2_single", seed,
-                  [0.5, 0.7, 0.9])  # fmt: skip
-        write_run(run_dir_for(sweep, "", QUAD, "c2", seed), QUAD, "c2", seed, [1.0, 2.0, 2.5],
-                  names=QUAD_NAMES)  # fmt: skip
+                  [0.5, 0.7, 0.9, 1.0])  # fmt: skip
+        write_run(run_dir_for(sweep, "", QUAD, "c2", seed), QUAD, "c2", seed, [1.0, 2.0, 2.5])  # fmt: skip
     write_report(sweep)
     md = (sweep / "LEADERBOARD.md").read_text()
     assert "# Leaderboard: synthetic" in md and "## Problems" not in md
     assert "random (partial: seeds [2])" in md
     assert "Started, no design iteration yet: random/seed3" in md
-    assert "| it 1 | it 3 |" in md  # 0-based columns
+    assert "| it 0 | it 1 | it 2 | it 3 | Mean (it 0–3) |" in md  # 0-based, every one
     assert "3.00 ± 1.00" in md and "6.00 ± 2.65" in md  # c2 it 1 and it 3
     assert "(n=2)" in md  # random it 1 reached by 2 of 3 seeds
     assert "initial (it 0–1)" in md and "later (it 2–3)" in md
     assert "Welch" in md and "per-seed means" in md
     assert "The paper's table" in md and "7144.15 ± 227.66" in md and "our iteration k-1" in md
     assert "profile `smoke`: 4 design iterations" in md
-    assert "per complete run 743 env steps and 0.1 min" in md  # (5 x 800 + 2 x 600) / 7
+    assert "per complete run 800 env steps and 0.1 min" in md  # 4 iterations of 200 steps
     assert "Budget-matched" in md and "beta in (0, 1)" in md
     assert (
-        f"no usable run directory (not started, failed at start-up: see its bench.log, or left out above): {HC}/c2/seed3."
-        in md
-    )  # noqa: E501
+        "no usable run directory (not started, failed at start-up: see its bench.log, or left "
+        f"out above): {HC}/c2/seed3, {HC}/c2_single/seed2," in md
+    )
     results = json.loads((sweep / "results.json").read_text())
     hc = next(t for t in results["tables"] if t["env_id"] == HC)
     assert hc["methods"]["c2"]["all"]["mean"] == pytest.approx(3.75)
@@ -545,7 +589,7 @@ def test_report_files_and_plots(sweep: Path) -> None:
 
 def test_few_and_partial_runs(tmp_path: Path) -> None:
     """One seed of one method, one iteration, not complete: still a report, p-values n/a."""
-    write_run(tmp_path / "r", QUAD, "c2", 0, [3.0], complete=False, names=QUAD_NAMES)
+    write_run(tmp_path / "r", QUAD, "c2", 0, [3.0], complete=False)
     write_report(tmp_path)
     md = (tmp_path / "LEADERBOARD.md").read_text()
     assert "0 complete, 1 partial" in md and "c2 (partial: seeds [0])" in md

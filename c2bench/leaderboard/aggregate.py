@@ -1,31 +1,45 @@
-"""Aggregating checked runs into the leaderboard's tables: no file I/O, no drawing.
+"""Aggregating checked runs into the leaderboard's tables: numbers only, no sentences.
 
 A *table* holds the runs of one group and env at one budget (runs at different budgets are
 never pooled: :mod:`~c2bench.leaderboard.reading` flags them). A group with a
 ``reference_group`` is a control arm of that group: its runs join that group's tables as
 methods ``GROUP/METHOD`` (:func:`control_arms`). Design iterations are 0-based, as in
-``designs.jsonl``; the paper's ``#k`` is our iteration ``k - 1``.
+``designs.jsonl``; the paper's ``#k`` is our iteration ``k - 1``. Method names come from the
+experiment file, the runs and the method registry (:data:`c2algos.codesign.METHODS`), never
+from a list here; the paper's names are the paper's table's
+(:mod:`~c2bench.leaderboard.paper_table`). The words are :mod:`~c2bench.leaderboard.render`'s.
 
 Statistics (see :mod:`~c2bench.leaderboard.stats`):
 
 * iteration ``k``: mean +- std (ddof=1) over seeds of the ``eval_return`` of the design
-  chosen at design iteration k, with the number of seeds that reached it. Columns are
-  iterations 1, 3, ..., 19 (the paper's #2, #4, ..., #20) up to the last one present, plus
-  that last one when it is even.
+  chosen at design iteration k, with the number of seeds that reached it. Columns are every
+  iteration for runs of up to :data:`ALL_COLUMNS` iterations, else iterations 1, 3, ..., 19
+  (the paper's #2, #4, ..., #20) up to the last one present, plus that last one when it is
+  even; the mean and IQM are over every iteration either way.
 * initial / later: each seed's mean over its initial-design iterations (``source`` initial,
   the same designs for every method and seed) and over the later ones (chosen by the method:
   optimized, random or from a sequence); then mean +- std over seeds. The comparison between
-  methods is on the later iterations: the initial ones are identical between ``c2`` and
-  ``random``.
+  methods is on the later iterations: the initial ones are identical between methods that
+  train the same networks (``c2`` and ``random``).
+* the paper's layout: per seed, the mean over the paper's columns (our iterations 1, 3, ...,
+  19), as the paper's "Mean" is the mean of its ten columns.
 * IQM: interquartile mean of the per-seed means, with a 95 % percentile CI from a stratified
   bootstrap (10,000 replicates, seed 0).
 * p-values: Welch's t-test (``scipy.stats.ttest_ind(equal_var=False)``) on per-seed means, so
   seeds are the independent samples. The paper's p-values instead treat its ten column means
-  as samples (a Student t-test, see :mod:`~c2bench.leaderboard.paper_table`).
+  as samples (a Student t-test, see :mod:`~c2bench.leaderboard.paper_table`). A pair of the
+  paper's ordering "appears" only where it differs at p < 0.05 in the paper's direction
+  (:class:`PairCheck`).
 * budget-matched: each seed's best eval return so far against the env steps it has used
   (``env_steps`` of each design record, cumulative), mean over the seeds that got that far.
-* beta: the individual's BC weight per training episode (``episodes.csv``) and the share of
-  episodes with beta strictly inside (0, 1).
+* beta: the individual's BC weight per training episode (``episodes.csv``), the share of
+  episodes with beta strictly inside (0, 1), and its mean over the episodes of the initial
+  and of the later designs.
+* surrogate fidelity (``probe.jsonl``, where a run has one): per design iteration, the
+  Spearman correlation between the surrogate's scores of the held-out probe designs and the
+  population policy's zero-shot returns on them, and the overestimation, the mean of score
+  minus realised discounted return; per seed, their means over its iterations; Welch's test
+  on those per-seed means between methods.
 * ablations: the paper's reading of its ablation figure checked on per-seed means (the
   population policy's evaluation return, or the individual's training-episode returns, over
   the designs the paper reads), with Welch p-values.
@@ -44,10 +58,12 @@ from typing import Any
 
 import numpy as np
 
+from c2algos.codesign import METHODS
 from c2bench.leaderboard.experiment import Group, default_compare, plan_runs
 from c2bench.leaderboard.paper_table import (
     PAPER_ABLATIONS,
-    PAPER_METHOD_NAMES,
+    PAPER_COMPARISONS,
+    PAPER_ITERATIONS,
     PAPER_P_VALUES,
     PAPER_TABLE,
     PaperAblation,
@@ -62,17 +78,20 @@ from c2bench.leaderboard.reading import (
 )
 from c2bench.leaderboard.stats import (
     Interval,
-    format_p,
     iqm,
     mean_std,
+    spearman,
     stratified_bootstrap_ci,
     welch_pvalue,
 )
+from c2bench.rundir import RunDataError, RunDirectory, finite
 
 # Settings that say which run it is, not how it ran (left out of the per-method differences).
 _IDENTITY = ("env_id", "method", "seed", "device", "description")
 FIRST_EPISODES = 3  # "initial rewards" of the initialisation ablation: the first 3 per design
 BUDGET_POINTS = (0.25, 0.5, 1.0)  # budget-matched cells, as shares of the common budget
+ALL_COLUMNS = 10  # runs of up to this many design iterations show every one of them
+SIGNIFICANT = 0.05  # the p-value below which a difference "appears"
 
 
 @dataclass
@@ -120,13 +139,76 @@ class MethodStats:
 
 @dataclass
 class Comparison:
-    """Welch p-values between two methods (later and all iterations), and the paper's."""
+    """Welch p-values between two methods (later, all and initial iterations), and the paper's."""
 
     a: str
     b: str
     p_later: float | None
     p_all: float | None
     paper_p_value: float | None
+    p_initial: float | None = None
+
+
+@dataclass
+class PairCheck:
+    """Two methods' per-seed means compared: ``a`` is the one the paper puts first (for a pair
+    of the paper's), ``p`` Welch's over seeds, ``paper_p`` the paper's own p-value (if it
+    prints one for the pair)."""
+
+    a: str
+    b: str
+    mean_a: float
+    mean_b: float
+    n_a: int
+    n_b: int
+    p: float | None
+    paper_p: float | None = None
+
+    @property
+    def same_order(self) -> bool:
+        """Ours puts ``a`` above ``b``, as the paper does."""
+        return self.mean_a > self.mean_b
+
+    @property
+    def significant(self) -> bool:
+        """Our difference is significant (p < :data:`SIGNIFICANT`)."""
+        return self.p is not None and self.p < SIGNIFICANT
+
+    @property
+    def appears(self) -> bool:
+        """The paper's ``a > b`` appears: the same order and significant."""
+        return self.same_order and self.significant
+
+    @property
+    def paper_differs(self) -> bool | None:
+        """The paper's own test found a difference (``None``: it prints no p for the pair)."""
+        return None if self.paper_p is None else self.paper_p < SIGNIFICANT
+
+
+@dataclass
+class OrderingCheck:
+    """The paper's ordering of its table's methods (best first, those we have) against ours
+    on the later iterations; ``pairs``: each consecutive pair of the paper's ordering."""
+
+    paper: list[str]
+    ours: list[str]
+    means: dict[str, float]
+    pairs: list[PairCheck]
+
+    @property
+    def appears(self) -> bool:
+        return all(pair.appears for pair in self.pairs)
+
+
+@dataclass
+class InitialMatch:
+    """Two methods that train the same networks with the same settings and start from the same
+    initial designs and seeds: how many of their shared seeds got identical initial returns."""
+
+    a: str
+    b: str
+    identical: int
+    shared: int
 
 
 @dataclass
@@ -159,6 +241,29 @@ class BetaStats:
     n: int
     inside: float  # share strictly inside (0, 1)
     mean: float
+    initial_mean: float | None = None  # over the episodes of the initial designs
+    later_mean: float | None = None  # over the episodes of the later designs
+
+
+@dataclass
+class ProbeStats:
+    """The surrogate probe of one method: how its Q-surrogate ranks held-out designs."""
+
+    method: str
+    rho: dict[int, dict[int, float]]  # iteration -> seed -> Spearman(score, zero-shot return)
+    overestimation: dict[int, dict[int, float]]  # iteration -> seed -> mean(score - disc. return)
+    seed_rho: dict[int, float]  # seed -> mean rho over its iterations
+    seed_overestimation: dict[int, float]  # seed -> mean overestimation over its iterations
+    positive: float | None  # share of (seed, iteration) with rho > 0
+    n_designs: int  # probe designs per iteration (the largest)
+
+    @property
+    def mean_rho(self) -> Cell | None:
+        return cell(list(self.seed_rho.values()))
+
+    @property
+    def mean_overestimation(self) -> Cell | None:
+        return cell(list(self.seed_overestimation.values()))
 
 
 @dataclass
@@ -203,7 +308,6 @@ class AblationStats:
     designs: dict[int, dict[str, float]]  # iteration -> the design (of the first run)
     methods: dict[str, AblationMethod]
     claims: list[ClaimCheck]
-    sentence: str
 
 
 @dataclass
@@ -213,19 +317,22 @@ class Table:
     group: str
     env_id: str
     slug: str
-    budget: str
-    settings: list[str]
+    settings: dict[str, dict[str, Any]]  # config key -> method -> value, where methods differ
     runs: list[RunRecord]
     empty_runs: list[RunRecord]
     columns: list[int]
     methods: dict[str, MethodStats]
     comparisons: list[Comparison]
     ordering: list[str]
-    ordering_sentence: str
-    initial_note: str | None
+    ordering_check: OrderingCheck | None  # None: an ablation, or fewer than 2 paper methods
+    initial_matches: list[InitialMatch]
     budget_matched: BudgetMatched | None
     betas: dict[str, BetaStats]
     ablation: AblationStats | None
+    paper_means: dict[str, Cell] = field(default_factory=dict)  # over the paper's columns
+    paper_pairs: list[PairCheck] = field(default_factory=list)  # the paper's tested pairs
+    probes: dict[str, ProbeStats] = field(default_factory=dict)
+    probe_comparisons: list[PairCheck] = field(default_factory=list)
     variant: str = ""  # what sets it apart from the other budgets of its group and env
 
     @property
@@ -250,9 +357,10 @@ class Report:
 
 # ----------------------------------------------------------------------------- per method
 def table_columns(n_iterations: int) -> list[int]:
-    """Iterations 1, 3, ... (the paper's #2, #4, ...) below ``n_iterations``, plus the last."""
-    if not n_iterations:
-        return []
+    """Every iteration up to :data:`ALL_COLUMNS` of them; else iterations 1, 3, ... (the
+    paper's #2, #4, ...) below ``n_iterations``, plus the last."""
+    if n_iterations <= ALL_COLUMNS:
+        return list(range(n_iterations))
     return sorted(set(range(1, n_iterations, 2)) | {n_iterations - 1})
 
 
@@ -293,76 +401,94 @@ def _paper_p_value(env_id: str, a: str, b: str) -> float | None:
     return table.get((a, b), table.get((b, a)))
 
 
-def ordering_sentence(env_id: str, methods: dict[str, MethodStats]) -> str:
-    """Whether the paper's ordering of its table's methods appears on our later iterations,
-    with Welch p-values of each consecutive pair."""
-    if env_id not in PAPER_TABLE:
-        return "The paper reports no results for this env."
-    means = {m: s.later.mean for m, s in methods.items() if s.later is not None}
-    paper = [m for m in paper_ordering(env_id) if m in means]
+def pair_check(env_id: str, a: str, b: str, per_seed: dict[str, dict[int, float]]) -> PairCheck:
+    """``a`` against ``b`` on their per-seed means ``per_seed[method]`` (both non-empty)."""
+    x, y = list(per_seed[a].values()), list(per_seed[b].values())
+    return PairCheck(
+        a,
+        b,
+        mean_a=float(np.mean(x)),
+        mean_b=float(np.mean(y)),
+        n_a=len(x),
+        n_b=len(y),
+        p=welch_pvalue(x, y),
+        paper_p=_paper_p_value(env_id, a, b),
+    )
+
+
+def _later(methods: dict[str, MethodStats]) -> dict[str, dict[int, float]]:
+    return {m: s.later_means for m, s in methods.items() if s.later_means}
+
+
+def ordering_check(env_id: str, methods: dict[str, MethodStats]) -> OrderingCheck | None:
+    """The paper's ordering of the methods we have (with later iterations) against ours, with
+    each consecutive pair tested; ``None`` for fewer than two of them."""
+    later = _later(methods)
+    paper = [m for m in paper_ordering(env_id) if m in later]
     if len(paper) < 2:
-        return (
-            "Fewer than two of the paper's table methods have later (optimized) design "
-            "iterations here, so there is no ordering to compare with the paper's."
-        )
-    ours = sorted(paper, key=means.__getitem__, reverse=True)
-    observed = " > ".join(f"{m} ({means[m]:.2f})" for m in ours)
-    claim = " > ".join(paper)
-    pairs = list(zip(paper, paper[1:], strict=False))
-    p_values = [
-        (
-            a,
-            b,
-            welch_pvalue(
-                list(methods[a].later_means.values()), list(methods[b].later_means.values())
-            ),
-        )
-        for a, b in pairs
-    ]
-    p_text = "; ".join(f"{a} vs {b}: p = {format_p(p)}" for a, b, p in p_values)
-    significant = sum(p is not None and p < 0.05 for _, _, p in p_values)
-    seeds = ", ".join(f"{m} {methods[m].n_seeds}" for m in paper)
-    evidence = (
-        f"Welch's t-test over seeds ({seeds}) on the later iterations: {p_text}; "
-        f"{significant} of {len(pairs)} pairs differ at p < 0.05."
+        return None
+    means = {m: float(np.mean(list(later[m].values()))) for m in paper}
+    return OrderingCheck(
+        paper=paper,
+        ours=sorted(paper, key=means.__getitem__, reverse=True),
+        means=means,
+        pairs=[pair_check(env_id, a, b, later) for a, b in zip(paper, paper[1:], strict=False)],
     )
-    if ours == paper:
-        verdict = (
-            f"**The paper's ordering {claim} appears** on the later (optimized) design "
-            f"iterations: {observed}."
-        )
-        if significant < len(pairs):
-            verdict += " Not every step of it is significant."
-    else:
-        verdict = (
-            f"**The paper's ordering {claim} does not appear** on the later (optimized) "
-            f"design iterations: by the mean over them we get {observed}."
-        )
-    return f"{verdict} {evidence}"
 
 
-def _initial_note(methods: dict[str, MethodStats]) -> str | None:
-    """Whether c2 and random, which share their initial designs and seeds, got the same
-    returns on them (they should: same networks, same data)."""
-    if "c2" not in methods or "random" not in methods:
-        return None
-    c2 = {r.seed: r for r in methods["c2"].runs}
-    rnd = {r.seed: r for r in methods["random"].runs}
-    seeds = sorted(set(c2) & set(rnd))
-    same = []
-    for seed in seeds:
-        a = [d["eval_return"] for d in c2[seed].designs if d["source"] == "initial"]
-        b = [d["eval_return"] for d in rnd[seed].designs if d["source"] == "initial"]
-        n = min(len(a), len(b))
-        if n:
-            same.append(bool(np.allclose(a[:n], b[:n], rtol=1e-9, atol=0.0)))
-    if not same:
-        return None
-    return (
-        f"c2 and random start from the same initial designs with the same seeds: their initial "
-        f"iterations have identical eval returns in {sum(same)} of {len(same)} shared seeds, so "
-        "only the later iterations tell them apart."
-    )
+def paper_pairs(env_id: str, methods: dict[str, MethodStats]) -> list[PairCheck]:
+    """The pairs the paper tests (:data:`PAPER_COMPARISONS`) of which we have both methods'
+    later iterations, the paper's better one first."""
+    later = _later(methods)
+    rank = {m: i for i, m in enumerate(paper_ordering(env_id))}
+    pairs = [sorted(pair, key=rank.__getitem__) for pair in PAPER_COMPARISONS]
+    return [pair_check(env_id, a, b, later) for a, b in pairs if a in later and b in later]
+
+
+def paper_means(methods: dict[str, MethodStats]) -> dict[str, Cell]:
+    """Per method, mean +- std over seeds of each seed's mean over the paper's columns (our
+    iterations #k - 1) that it reached, as the paper's "Mean" averages its columns."""
+    columns = [k - 1 for k in PAPER_ITERATIONS]
+    out = {}
+    for m, s in methods.items():
+        per_seed = [r.returns[[k for k in columns if k < len(r.returns)]] for r in s.runs]
+        if c := cell([float(np.mean(v)) for v in per_seed if len(v)]):
+            out[m] = c
+    return out
+
+
+def _networks(method: str) -> tuple | None:
+    """What a method trains, from the registry (a control arm's ``ARM/METHOD`` as METHOD's);
+    ``None`` for a method the registry lacks."""
+    spec = METHODS.get(method.rpartition("/")[2])
+    return None if spec is None else (spec.individual, spec.population, spec.copy_population)
+
+
+def initial_matches(methods: dict[str, MethodStats]) -> list[InitialMatch]:
+    """Methods that differ only in how they choose the later designs (same networks in the
+    registry, same settings) share their initial designs and seeds, so their initial
+    iterations should give identical returns: each against the first such method."""
+    groups: dict[tuple, list[str]] = defaultdict(list)
+    for m, s in methods.items():
+        networks = _networks(m)
+        if networks is not None:
+            config = {k: v for k, v in s.runs[0].config.items() if k not in _IDENTITY}
+            groups[(networks, json.dumps(config, sort_keys=True))].append(m)
+    out = []
+    for first, *others in groups.values():
+        for other in others:
+            a = {r.seed: r for r in methods[first].runs}
+            b = {r.seed: r for r in methods[other].runs}
+            same = []
+            for seed in sorted(set(a) & set(b)):
+                x = [d["eval_return"] for d in a[seed].designs if d["source"] == "initial"]
+                y = [d["eval_return"] for d in b[seed].designs if d["source"] == "initial"]
+                n = min(len(x), len(y))
+                if n:
+                    same.append(bool(np.allclose(x[:n], y[:n], rtol=1e-9, atol=0.0)))
+            if same:
+                out.append(InitialMatch(first, other, identical=sum(same), shared=len(same)))
+    return out
 
 
 # ----------------------------------------------------------------------------- budget, beta
@@ -401,21 +527,114 @@ def budget_matched(methods: dict[str, MethodStats], n_grid: int = 100) -> Budget
     return BudgetMatched(budget=budget, points=points, cells=cells, curves=curves)
 
 
+def _mean_or_none(values: Sequence[float]) -> float | None:
+    return float(np.mean(values)) if len(values) else None
+
+
 def beta_stats(methods: dict[str, MethodStats]) -> dict[str, BetaStats]:
     out = {}
     for m, s in methods.items():
-        series = {r.seed: [e["beta"] for e in r.episodes if e["beta"] is not None] for r in s.runs}
-        series = {seed: v for seed, v in series.items() if v}
-        values = np.concatenate([np.asarray(v) for v in series.values()]) if series else []
-        if len(values):
+        series, initial, later = {}, [], []
+        for r in s.runs:
+            n_initial = int(r.config.get("n_initial_designs", 0))
+            rows = [e for e in r.episodes if e["beta"] is not None]
+            if rows:
+                series[r.seed] = [e["beta"] for e in rows]
+                initial += [e["beta"] for e in rows if e["iteration"] < n_initial]
+                later += [e["beta"] for e in rows if e["iteration"] >= n_initial]
+        if series:
+            values = np.concatenate([np.asarray(v) for v in series.values()])
             out[m] = BetaStats(
                 method=m,
                 series=series,
                 n=len(values),
                 inside=float(np.mean((values > 0.0) & (values < 1.0))),
                 mean=float(np.mean(values)),
+                initial_mean=_mean_or_none(initial),
+                later_mean=_mean_or_none(later),
             )
     return out
+
+
+# ----------------------------------------------------------------------------- surrogate probe
+def _probe_iteration(designs: list[dict[str, Any]]) -> tuple[float | None, float | None]:
+    """Spearman(score, zero-shot return) and mean(score - discounted return) of one record's
+    probe designs (those with finite values)."""
+    keys = ("score", "return", "discounted_return")
+    rows = [[float(d[k]) for k in keys] for d in designs if all(finite(d.get(k)) for k in keys)]
+    if not rows:
+        return None, None
+    score, ret, discounted = np.array(rows).T
+    return spearman(score, ret), float(np.mean(score - discounted))
+
+
+def probe_stats(
+    methods: dict[str, MethodStats], probes: dict[Path, list[dict[str, Any]]]
+) -> dict[str, ProbeStats]:
+    """The surrogate probe of every method with at least one run that has ``probe.jsonl``
+    (``probes``: run directory -> its records); runs without one are left out."""
+    out = {}
+    for m, s in methods.items():
+        rho: dict[int, dict[int, float]] = defaultdict(dict)
+        over: dict[int, dict[int, float]] = defaultdict(dict)
+        n_designs = 0
+        for run in s.runs:
+            for record in probes.get(run.run_dir, []):
+                r, o = _probe_iteration(record["designs"])
+                n_designs = max(n_designs, len(record["designs"]))
+                if r is not None:
+                    rho[int(record["iteration"])][run.seed] = r
+                if o is not None:
+                    over[int(record["iteration"])][run.seed] = o
+        if not rho and not over:
+            continue
+
+        def by_seed(table: dict[int, dict[int, float]]) -> dict[int, float]:
+            seeds: dict[int, list[float]] = defaultdict(list)
+            for values in table.values():
+                for seed, v in values.items():
+                    seeds[seed].append(v)
+            return {seed: float(np.mean(v)) for seed, v in sorted(seeds.items())}
+
+        every = [v for values in rho.values() for v in values.values()]
+        out[m] = ProbeStats(
+            method=m,
+            rho=dict(sorted(rho.items())),
+            overestimation=dict(sorted(over.items())),
+            seed_rho=by_seed(rho),
+            seed_overestimation=by_seed(over),
+            positive=float(np.mean(np.array(every) > 0)) if every else None,
+            n_designs=n_designs,
+        )
+    return out
+
+
+def probe_comparisons(env_id: str, probes: dict[str, ProbeStats]) -> list[PairCheck]:
+    """Welch's test on the per-seed mean Spearman between every two methods with a probe."""
+    per_seed = {m: p.seed_rho for m, p in probes.items() if p.seed_rho}
+    names = list(per_seed)
+    return [
+        replace(pair_check(env_id, a, b, per_seed), paper_p=None)
+        for i, a in enumerate(names)
+        for b in names[i + 1 :]
+    ]
+
+
+def read_probes(runs: list[RunRecord]) -> tuple[dict[Path, list[dict[str, Any]]], list[Problem]]:
+    """Each run's ``probe.jsonl`` records (through :meth:`RunDirectory.read_probe`); a malformed
+    file is a problem and its run is left out of the probe tables."""
+    probes, problems = {}, []
+    for run in runs:
+        try:
+            records = RunDirectory(run.run_dir).read_probe()
+        except RunDataError as err:
+            path = RunDirectory(run.run_dir).probe
+            message = str(err).removeprefix(f"{path}:")
+            problems.append(Problem("malformed", path, f"line {message}; left out of the probe"))
+            continue
+        if records:
+            probes[run.run_dir] = records
+    return probes, problems
 
 
 # ----------------------------------------------------------------------------- ablations
@@ -444,9 +663,7 @@ def ablation_stats(kind: str, methods: dict[str, MethodStats]) -> AblationStats:
                     welch_pvalue(list(sa.values()), list(sb.values())),
                 )
             )
-    ablation = AblationStats(kind, spec, iterations, read, designs, stats, claims, "")
-    ablation.sentence = ablation_sentence(ablation)
-    return ablation
+    return AblationStats(kind, spec, iterations, read, designs, stats, claims)
 
 
 def _ablation_method(s: MethodStats, spec: PaperAblation, read: list[int]) -> AblationMethod:
@@ -502,88 +719,22 @@ def _ablation_label(method: str, spec: PaperAblation) -> str:
     return f"{label} [{arm}]" if arm else label
 
 
-def ablation_quantity(ablation: AblationStats) -> str:
-    """What the ablation's per-seed score is, in words."""
-    which = ", ".join(str(i) for i in ablation.read)
-    if ablation.spec.quantity == "population":
-        return f"the population policy's evaluation return, mean over design iterations {which}"
-    return f"the individual's training-episode return, mean over design iterations {which}"
-
-
-def ablation_sentence(ablation: AblationStats) -> str:
-    """The paper's reading of its figure, and whether our runs show it."""
-    spec = ablation.spec
-    label = {m: s.label for m, s in ablation.methods.items()}
-    checks = [c for c in ablation.claims if c.holds is not None]
-    head = f"The paper: {spec.text}. Checked on {ablation_quantity(ablation)} (per seed):"
-    if not checks:
-        scored = any(s.score for s in ablation.methods.values())
-        missing = (
-            " no population evaluation is recorded (run with `eval_population = true`)"
-            if spec.quantity == "population" and not scored
-            else " too few methods or iterations to compare"
-        )
-        return f"{head}{missing}."
-    parts = [
-        f"{label[c.a]} ({c.mean_a:.2f}) {'>' if c.holds else '<='} {label[c.b]} "
-        f"({c.mean_b:.2f}), Welch p = {format_p(c.p_value)}"
-        for c in checks
-    ]
-    held = sum(bool(c.holds) for c in checks)
-    significant = sum(bool(c.holds) and c.p_value is not None and c.p_value < 0.05 for c in checks)
-    if held == len(spec.claims):
-        verdict = f"**the paper's claim appears** ({significant} of {held} steps at p < 0.05)"
-    else:
-        missing = "" if len(checks) == len(spec.claims) else ", some methods missing"
-        verdict = (
-            f"**the paper's claim does not appear** ({held} of {len(spec.claims)} of its "
-            f"comparisons hold{missing})"
-        )
-    return f"{head} {'; '.join(parts)}: {verdict}."
-
-
 # ----------------------------------------------------------------------------- tables
-def describe_budget(runs: list[RunRecord]) -> str:
-    """The budget of runs that share one (from ``config.json``), and what they used."""
-    c = runs[0].config
-    text = (
-        f"profile `{c.get('profile', '?')}`: {c.get('design_iterations', '?')} design "
-        f"iterations ({c.get('n_initial_designs', '?')} initial designs x "
-        f"{c.get('initial_episodes', '?')} training episodes, then "
-        f"{c.get('episodes_per_design', '?')} episodes per design), episodes of "
-        f"{c.get('episode_length', '?')} steps, {c.get('ind_updates_per_episode', '?')} "
-        f"individual + {c.get('pop_updates_per_episode', '?')} population updates per episode, "
-        f"{c.get('eval_episodes', '?')} evaluation episode(s) per design"
-    )
-    if c.get("design_sequence"):
-        text += f"; the later designs from a fixed sequence of {len(c['design_sequence'])}"
-    if c.get("env_kwargs"):
-        text += f"; env arguments {json.dumps(c['env_kwargs'], sort_keys=True)}"
-    done = [r for r in runs if r.complete and r.designs]
-    if done:
-        steps = np.mean([int(r.designs[-1]["env_steps"]) for r in done])
-        seconds = np.mean([sum(float(d.get("wall_time_s", 0.0)) for d in r.designs) for r in done])
-        took = f"{seconds / 60:.1f} min" if seconds < 3600 else f"{seconds / 3600:.2f} h"
-        text += f"; per complete run {steps:,.0f} env steps and {took} of design iterations"
-    return text
-
-
-def method_settings(runs: list[RunRecord]) -> list[str]:
-    """Config keys whose values differ between the methods of a table, per method."""
+def method_settings(runs: list[RunRecord]) -> dict[str, dict[str, Any]]:
+    """Config keys whose values differ between the methods of a table: key -> method -> value."""
     by_method: dict[str, dict[str, Any]] = {}
     for run in runs:
         by_method.setdefault(run.method, run.config)
     keys = sorted({k for c in by_method.values() for k in c} - set(_IDENTITY))
-    lines = []
-    for key in keys:
-        values = {m: json.dumps(c.get(key)) for m, c in by_method.items()}
-        if len(set(values.values())) > 1:
-            lines.append(f"`{key}`: " + ", ".join(f"{m} {v}" for m, v in values.items()))
-    return lines
+    return {
+        key: {m: c.get(key) for m, c in by_method.items()}
+        for key in keys
+        if len({json.dumps(c.get(key)) for c in by_method.values()}) > 1
+    }
 
 
 def _method_order(methods: set[str], preferred: Sequence[str]) -> list[str]:
-    """The experiment's order, else the paper's table order; other methods sorted after."""
+    """The experiment's order, else the registry's; other methods sorted after."""
     return [m for m in preferred if m in methods] + sorted(methods - set(preferred))
 
 
@@ -608,6 +759,10 @@ def _slug(group: str, env_id: str, budget_key: str, split: bool) -> str:
     return "_".join(parts)
 
 
+def _welch(a: dict[int, float], b: dict[int, float]) -> float | None:
+    return welch_pvalue(list(a.values()), list(b.values()))
+
+
 def build_table(
     group: str,
     env_id: str,
@@ -618,7 +773,10 @@ def build_table(
     preferred: Sequence[str],
     compare: Sequence[tuple[str, str]] | None,
     ablation: str | None,
+    probes: dict[Path, list[dict[str, Any]]] | None = None,
 ) -> Table:
+    """The table of ``runs`` (one group, env and budget); ``probes``: run directory -> its
+    ``probe.jsonl`` records (:func:`read_probes`)."""
     with_data = [r for r in runs if r.designs]
     order = _method_order({r.method for r in with_data}, preferred)
     methods = {m: method_stats(m, [r for r in with_data if r.method == m]) for m in order}
@@ -627,23 +785,21 @@ def build_table(
         Comparison(
             a,
             b,
-            p_later=welch_pvalue(
-                list(methods[a].later_means.values()), list(methods[b].later_means.values())
-            ),
-            p_all=welch_pvalue(
-                list(methods[a].seed_means.values()), list(methods[b].seed_means.values())
-            ),
+            p_later=_welch(methods[a].later_means, methods[b].later_means),
+            p_all=_welch(methods[a].seed_means, methods[b].seed_means),
             paper_p_value=None if ablation else _paper_p_value(env_id, a, b),
+            p_initial=_welch(methods[a].initial_means, methods[b].initial_means),
         )
         for a, b in pairs
         if a in methods and b in methods
     ]
     rank = {m: (s.later or s.all).mean for m, s in methods.items()}
+    probe = probe_stats(methods, probes or {})
+    paper = not ablation and env_id in PAPER_TABLE  # the protocol of the paper's table
     return Table(
         group=group,
         env_id=env_id,
         slug=_slug(group, env_id, budget_key, bool(variant)),
-        budget=describe_budget(runs),
         settings=method_settings(runs),
         runs=runs,
         empty_runs=[r for r in runs if not r.designs],
@@ -651,12 +807,16 @@ def build_table(
         methods=methods,
         comparisons=comparisons,
         ordering=sorted(rank, key=rank.__getitem__, reverse=True),
-        ordering_sentence="" if ablation else ordering_sentence(env_id, methods),
-        initial_note=None if ablation else _initial_note(methods),
+        ordering_check=ordering_check(env_id, methods) if paper else None,
+        initial_matches=[] if ablation else initial_matches(methods),
         # With a fixed design sequence no method chooses designs: nothing to budget-match.
         budget_matched=None if ablation else budget_matched(methods),
         betas=beta_stats(methods),
         ablation=ablation_stats(ablation, methods) if ablation and methods else None,
+        paper_means=paper_means(methods) if paper else {},
+        paper_pairs=paper_pairs(env_id, methods) if paper else [],
+        probes=probe,
+        probe_comparisons=probe_comparisons(env_id, probe),
         variant=variant,
     )
 
@@ -693,6 +853,8 @@ def build_report(root: Path, complete_only: bool = False) -> Report:
     problems += run_problems
     if complete_only:
         runs = [run for run in runs if run.complete]
+    probes, probe_problems = read_probes(runs)
+    problems += probe_problems
     groups = {g.name: g for g in experiment.groups} if experiment else {}
     table_keys: dict[tuple[str, str], dict[str, list[RunRecord]]] = defaultdict(dict)
     arms = control_arms(groups)
@@ -711,7 +873,7 @@ def build_report(root: Path, complete_only: bool = False) -> Report:
     tables = []
     for (group_name, env_id), budgets in table_keys.items():
         group = groups.get(group_name)
-        preferred = list(group.methods) if group else list(PAPER_METHOD_NAMES)
+        preferred = list(group.methods) if group else list(METHODS)
         compare = group.compare if group else None
         for arm in arms.get(group_name, []):
             preferred += [arm_method(arm, m) for m in arm.methods]
@@ -731,6 +893,7 @@ def build_report(root: Path, complete_only: bool = False) -> Report:
                     preferred=preferred,
                     compare=compare,
                     ablation=group.ablation if group else None,
+                    probes=probes,
                 )
             )
     found = {r.run_dir.resolve() for r in runs}

@@ -10,7 +10,11 @@ Per table (``SLUG`` = ``[GROUP_]ENV``), under ``plots/``:
   each method's best seed.
 * ``budget_SLUG.png``: best evaluation return so far against env steps, per method (not for
   an ablation group: its designs are a fixed sequence, chosen by no method).
-* ``beta_SLUG.png``: the individual's BC weight per training episode, one panel per method.
+* ``beta_SLUG.png``: the individual's BC weight per training episode, one panel per method
+  (control arms included); a dotted line ends the initial designs' episodes.
+* ``probe_SLUG.png``, where runs have ``probe.jsonl``: the Spearman correlation between the
+  surrogate's scores of the held-out probe designs and their zero-shot returns, and the
+  surrogate's overestimation, against the design iteration, per method (mean +- std over seeds).
 * ``ablation_SLUG.png``, for a group that runs one of the paper's ablations: the return of
   each training episode against the episode, one panel per design, as the paper draws it;
   episodes collected by the population policy are marked x, the evaluation returns after
@@ -48,6 +52,8 @@ def make_plots(report: Report, out_dir: Path) -> dict[str, list[Path]]:
             paths.append(plot_budget_matched(table, out_dir / f"budget_{table.slug}.png"))
         if table.betas:
             paths.append(plot_beta_by_method(table, out_dir / f"beta_{table.slug}.png"))
+        if table.probes:
+            paths.append(plot_probe(table, out_dir / f"probe_{table.slug}.png"))
         if table.ablation is not None:
             paths.append(plot_ablation(table, out_dir / f"ablation_{table.slug}.png"))
         images[table.slug] = paths
@@ -172,16 +178,52 @@ def plot_beta_by_method(table: Table, path: Path) -> Path:
     fig = Figure(figsize=(4.5 * len(betas), 3.6), layout="constrained")
     axes = fig.subplots(1, len(betas), squeeze=False)[0]
     colors = _colors(list(table.methods))
+    config = table.runs[0].config
+    initial = int(config.get("n_initial_designs", 0)) * int(config.get("initial_episodes", 0))
     for ax, (m, stats) in zip(axes, betas.items(), strict=True):
         for series in stats.series.values():
             ax.plot(series, color=colors[m], alpha=0.35, lw=0.8)
         _curve(ax, list(stats.series.values()), "mean over seeds", colors[m])
         ax.set_ylim(-0.02, max(1.02, max(max(s) for s in stats.series.values()) + 0.02))
-        ax.set_xlabel("training episode")
+        if 0 < initial < max(len(s) for s in stats.series.values()):
+            ax.axvline(initial - 0.5, color="0.5", ls=":", lw=1)
+        ax.set_xlabel("training episode (dotted: end of the initial designs)")
         ax.set_ylabel("beta")
         ax.set_title(f"{m}: {100 * stats.inside:.0f} % of {stats.n} in (0, 1)", fontsize="medium")
         ax.grid(alpha=0.3)
     fig.suptitle(f"{table.title}: BC weight of the individual per training episode")
+    return _save(fig, path)
+
+
+def plot_probe(table: Table, path: Path) -> Path:
+    """Surrogate fidelity on the held-out probe designs against the design iteration."""
+    fig = Figure(figsize=(11, 4.2), layout="constrained")
+    axes = fig.subplots(1, 2)
+    colors = _colors(list(table.methods))
+    panels = (
+        ("rho", "Spearman(score, zero-shot return)"),
+        ("overestimation", "score - discounted return"),
+    )
+    for ax, (name, label) in zip(axes, panels, strict=True):
+        for m, probe in table.probes.items():
+            values = getattr(probe, name)
+            x = np.array(sorted(values))
+            if not x.size:
+                continue
+            seeds = [np.array(list(values[i].values())) for i in x]
+            mean = np.array([v.mean() for v in seeds])
+            std = np.array([v.std(ddof=1) if v.size > 1 else 0.0 for v in seeds])
+            ax.plot(
+                x, mean, marker="o", ms=3, color=colors[m], label=f"{m} (n={len(probe.seed_rho)})"
+            )
+            ax.fill_between(x, mean - std, mean + std, alpha=0.2, color=colors[m])
+        ax.set_xlabel("design iteration (0-based)")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].axhline(0.0, color="0.5", lw=1)
+    axes[0].legend(fontsize="small")
+    fig.suptitle(f"{table.title}: the surrogate on held-out probe designs (mean ± std over seeds)")
     return _save(fig, path)
 
 

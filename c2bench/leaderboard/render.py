@@ -1,18 +1,30 @@
 """Rendering a :class:`~c2bench.leaderboard.aggregate.Report`: ``LEADERBOARD.md``,
-``results.json`` and ``results.csv`` (text only: the figures are
-:mod:`~c2bench.leaderboard.plots`'s, passed in as paths)."""
+``results.json`` and ``results.csv``. Every sentence the report says is built here, from the
+numbers :mod:`~c2bench.leaderboard.aggregate` computed (the figures are
+:mod:`~c2bench.leaderboard.plots`'s, passed in as paths).
+
+The headlines are worded by one rule (:func:`pair_verdict`): a pair of the paper's ordering
+"appears" only where our seeds put it in the paper's order and Welch's test gives p < 0.05;
+otherwise it is "same order, not significant" or "reversed", with its p-value.
+"""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from c2bench.leaderboard.aggregate import (
+    SIGNIFICANT,
+    AblationStats,
     Cell,
     MethodStats,
+    PairCheck,
     Report,
+    RunRecord,
     Table,
-    ablation_quantity,
     cell,
     relative,
 )
@@ -43,8 +55,168 @@ STATISTICS_NOTE = (
     "reproduced exactly by a Student t-test on the ten column means of its table, i.e. it "
     "treats design iterations as independent samples; they are not comparable to ours. "
     "Budget-matched: each seed's best evaluation return so far once it has used that many env "
-    "steps, mean over the seeds that got that far."
+    "steps, mean over the seeds that got that far. A pair of the paper's ordering *appears* "
+    "only where our seeds put it in the paper's order at p < 0.05; otherwise it is said to be "
+    "in the same order but not significant, or reversed."
 )
+
+PROBE_NOTE = (
+    "From each run's `probe.jsonl`: at the end of every design iteration the run's own "
+    "Q-surrogate scores a fixed set of held-out probe designs and the population policy runs "
+    "one zero-shot episode on each. `Spearman`: rank correlation between the scores and the "
+    "zero-shot returns over the probe designs (1: the surrogate ranks them as they turn out), "
+    "mean over seeds. `overestimation`: mean over the probe designs of the score minus the "
+    "realised discounted return from the episode's start. Summary: each seed's mean over its "
+    "iterations, then mean ± std over seeds; `rho > 0`: the share of (seed, iteration) pairs "
+    "with a positive correlation. Runs without `probe.jsonl` are not in these tables."
+)
+
+
+# ----------------------------------------------------------------------------- sentences
+def describe_budget(runs: list[RunRecord]) -> str:
+    """The budget of runs that share one (from ``config.json``), and what they used."""
+    c = runs[0].config
+    text = (
+        f"profile `{c.get('profile', '?')}`: {c.get('design_iterations', '?')} design "
+        f"iterations ({c.get('n_initial_designs', '?')} initial designs x "
+        f"{c.get('initial_episodes', '?')} training episodes, then "
+        f"{c.get('episodes_per_design', '?')} episodes per design), episodes of "
+        f"{c.get('episode_length', '?')} steps, {c.get('ind_updates_per_episode', '?')} "
+        f"individual + {c.get('pop_updates_per_episode', '?')} population updates per episode, "
+        f"{c.get('eval_episodes', '?')} evaluation episode(s) per design"
+    )
+    if c.get("design_sequence"):
+        text += f"; the later designs from a fixed sequence of {len(c['design_sequence'])}"
+    if c.get("env_kwargs"):
+        text += f"; env arguments {json.dumps(c['env_kwargs'], sort_keys=True)}"
+    done = [r for r in runs if r.complete and r.designs]
+    if done:
+        steps = np.mean([int(r.designs[-1]["env_steps"]) for r in done])
+        seconds = np.mean([sum(float(d.get("wall_time_s", 0.0)) for d in r.designs) for r in done])
+        took = f"{seconds / 60:.1f} min" if seconds < 3600 else f"{seconds / 3600:.2f} h"
+        text += f"; per complete run {steps:,.0f} env steps and {took} of design iterations"
+    return text
+
+
+def settings_lines(table: Table) -> list[str]:
+    """Each config key that differs between the methods: ``KEY: METHOD VALUE, ...``."""
+    return [
+        f"`{key}`: " + ", ".join(f"{m} {json.dumps(v)}" for m, v in values.items())
+        for key, values in table.settings.items()
+    ]
+
+
+def pair_verdict(c: PairCheck) -> str:
+    """Our result on one pair, worded against the paper's (``c.a`` is the paper's better)."""
+    p = format_p(c.p)
+    if c.paper_differs is False:  # the paper's own test found no difference
+        if c.significant:
+            high, low = (c.a, c.b) if c.same_order else (c.b, c.a)
+            return f"a difference the paper did not find: {high} > {low} (p = {p})"
+        return f"no significant difference, as in the paper (p = {p})"
+    if c.appears:
+        return f"{c.a} > {c.b} appears (p = {p})"
+    if c.same_order:
+        return f"same order, not significant (p = {p})"
+    if c.significant:
+        return f"reversed: {c.b} > {c.a}, significant (p = {p})"
+    return f"reversed order ({c.b} > {c.a}), not significant (p = {p})"
+
+
+def ordering_sentence(table: Table) -> str:
+    """Whether the paper's ordering of its table's methods appears on our later iterations,
+    pair by pair (empty for an ablation, which is not the table's protocol)."""
+    if table.ablation is not None:
+        return ""
+    if table.env_id not in PAPER_TABLE:
+        return "The paper reports no results for this env."
+    check = table.ordering_check
+    if check is None:
+        return (
+            "Fewer than two of the paper's table methods have later (optimized) design "
+            "iterations here, so there is no ordering to compare with the paper's."
+        )
+    claim = " > ".join(check.paper)
+    observed = " > ".join(f"{m} ({check.means[m]:.2f})" for m in check.ours)
+    if check.appears:
+        head = f"**The paper's ordering {claim} appears**"
+    elif check.ours == check.paper:
+        head = f"**The paper's ordering {claim}: same order, not significant**"
+    else:
+        head = f"**The paper's ordering {claim} does not appear**"
+    seeds = ", ".join(f"{m} {table.methods[m].n_seeds}" for m in check.paper)
+    pairs = "; ".join(f"{c.a} vs {c.b}: {pair_verdict(c)}" for c in check.pairs)
+    significant = sum(c.significant for c in check.pairs)
+    return (
+        f"{head} on the later (optimized) design iterations: we get {observed}. Pair by pair "
+        f"(Welch's t-test over seeds: {seeds}): {pairs}; {significant} of {len(check.pairs)} "
+        f"pairs differ at p < {SIGNIFICANT}."
+    )
+
+
+def initial_note(table: Table) -> str | None:
+    """Whether methods that share networks, settings, initial designs and seeds got the same
+    returns on their initial designs (they should: same networks, same data)."""
+    notes = []
+    for match in table.initial_matches:
+        text = (
+            f"{match.a} and {match.b} start from the same initial designs with the same seeds: "
+            f"their initial iterations have identical eval returns in {match.identical} of "
+            f"{match.shared} shared seeds"
+        )
+        if match.identical == match.shared:
+            text += ", so only the later iterations tell them apart."
+        else:
+            text += "; in the others they differ before their searches chose any design."
+        notes.append(text)
+    return " ".join(notes) or None
+
+
+def ablation_quantity(ablation: AblationStats) -> str:
+    """What the ablation's per-seed score is, in words."""
+    which = ", ".join(str(i) for i in ablation.read)
+    if ablation.spec.quantity == "population":
+        return f"the population policy's evaluation return, mean over design iterations {which}"
+    return f"the individual's training-episode return, mean over design iterations {which}"
+
+
+def ablation_sentence(ablation: AblationStats) -> str:
+    """The paper's reading of its figure, and whether our runs show it."""
+    spec = ablation.spec
+    label = {m: s.label for m, s in ablation.methods.items()}
+    checks = [c for c in ablation.claims if c.holds is not None]
+    head = f"The paper: {spec.text}. Checked on {ablation_quantity(ablation)} (per seed):"
+    if not checks:
+        scored = any(s.score for s in ablation.methods.values())
+        missing = (
+            " no population evaluation is recorded (run with `eval_population = true`)"
+            if spec.quantity == "population" and not scored
+            else " too few methods or iterations to compare"
+        )
+        return f"{head}{missing}."
+    parts = [
+        f"{label[c.a]} ({c.mean_a:.2f}) {'>' if c.holds else '<='} {label[c.b]} "
+        f"({c.mean_b:.2f}), Welch p = {format_p(c.p_value)}"
+        for c in checks
+    ]
+    held = sum(bool(c.holds) for c in checks)
+    significant = sum(
+        bool(c.holds) and c.p_value is not None and c.p_value < SIGNIFICANT for c in checks
+    )
+    if held == len(spec.claims) == significant:
+        verdict = f"**the paper's claim appears** (all {held} comparisons at p < {SIGNIFICANT})"
+    elif held == len(spec.claims):
+        verdict = (
+            f"**the paper's claim: same order, not significant** ({significant} of {held} "
+            f"comparisons at p < {SIGNIFICANT})"
+        )
+    else:
+        missing = "" if len(checks) == len(spec.claims) else ", some methods missing"
+        verdict = (
+            f"**the paper's claim does not appear** ({held} of {len(spec.claims)} of its "
+            f"comparisons hold{missing})"
+        )
+    return f"{head} {'; '.join(parts)}: {verdict}."
 
 
 def _fmt(c: Cell | None, n_seeds: int | None = None) -> str:
@@ -68,13 +240,30 @@ def _span(first: int, last: int) -> str:
 
 
 def _iteration_table(table: Table) -> list[str]:
+    """Every design iteration, or the paper's columns, with the mean over every iteration
+    (the header says which)."""
     rows = []
     for s in table.methods.values():
         cells = [_fmt(s.cells.get(k), s.n_seeds) for k in table.columns]
         iqm_text = f"{s.iqm.point:.2f} [{s.iqm.low:.2f}, {s.iqm.high:.2f}]"
         rows.append([_method_label(s), str(s.n_seeds), *cells, _fmt(s.all), iqm_text])
-    header = ["Method", "n seeds", *(f"it {k}" for k in table.columns), "Mean", "IQM [95% CI]"]
-    return _table(header, rows)
+    longest = max(len(s.cells) for s in table.methods.values())
+    span = _span(0, longest - 1)
+    header = [
+        "Method",
+        "n seeds",
+        *(f"it {k}" for k in table.columns),
+        f"Mean ({span})",
+        f"IQM ({span}) [95% CI]",
+    ]
+    lines = _table(header, rows)
+    if len(table.columns) < longest:
+        lines += [
+            "",
+            f"Columns: the paper's #2, #4, ... (our iterations 1, 3, ...); Mean and IQM are "
+            f"over every iteration, {span}, of each seed.",
+        ]
+    return lines
 
 
 def _split_table(table: Table) -> list[str]:
@@ -112,6 +301,15 @@ def _split_table(table: Table) -> list[str]:
     return _table(header, rows)
 
 
+def _drop_empty(header: list[str], rows: list[list[str]], optional: str) -> list[str]:
+    """The table without its column ``optional`` where no row has a value in it."""
+    k = header.index(optional)
+    if all(row[k] in ("–", "n/a") for row in rows):
+        header = header[:k] + header[k + 1 :]
+        rows = [row[:k] + row[k + 1 :] for row in rows]
+    return _table(header, rows)
+
+
 def _comparison_table(table: Table) -> list[str]:
     rows = [
         [
@@ -119,13 +317,15 @@ def _comparison_table(table: Table) -> list[str]:
             _fmt(table.methods[c.a].later),
             _fmt(table.methods[c.b].later),
             format_p(c.p_later),
+            format_p(c.p_initial),
             format_p(c.p_all),
             format_p(c.paper_p_value),
         ]
         for c in table.comparisons
     ]
-    header = ["Pair", "later a", "later b", "p later (Welch)", "p all (Welch)", "p (paper)"]
-    return _table(header, rows)
+    header = ["Pair", "later a", "later b", "p later (Welch)", "p initial (Welch)",
+              "p all (Welch)", "p (paper)"]  # fmt: skip
+    return _drop_empty(header, rows, "p initial (Welch)")
 
 
 def _budget_table(table: Table) -> list[str]:
@@ -135,13 +335,81 @@ def _budget_table(table: Table) -> list[str]:
     return _table(header, rows)
 
 
+def _number(value: float | None, digits: int = 3) -> str:
+    return "–" if value is None else f"{value:.{digits}f}"
+
+
 def _beta_table(table: Table) -> list[str]:
     rows = [
-        [m, str(len(b.series)), str(b.n), f"{100 * b.inside:.0f} %", f"{b.mean:.3f}"]
+        [
+            m,
+            str(len(b.series)),
+            str(b.n),
+            f"{100 * b.inside:.0f} %",
+            f"{b.mean:.3f}",
+            _number(b.initial_mean),
+            _number(b.later_mean),
+        ]
         for m, b in table.betas.items()
     ]
-    header = ["Method", "seeds", "episodes with a beta", "beta in (0, 1)", "mean beta"]
-    return _table(header, rows)
+    header = ["Method", "seeds", "episodes with a beta", "beta in (0, 1)", "mean beta",
+              "mean, initial designs", "mean, later designs"]  # fmt: skip
+    return _drop_empty(header, rows, "mean, initial designs")
+
+
+def _probe_section(table: Table) -> list[str]:
+    """The surrogate-fidelity tables: per iteration, then per method, then the tests."""
+    probes = table.probes
+    iterations = sorted({i for p in probes.values() for i in (*p.rho, *p.overestimation)})
+    n_seeds = {m: len(p.seed_rho | p.seed_overestimation) for m, p in probes.items()}
+
+    def per_iteration(values: dict[int, dict[int, float]], m: str) -> list[str]:
+        out = []
+        for i in iterations:
+            c = cell(list(values.get(i, {}).values()))
+            n = "" if c is None or c.n == n_seeds[m] else f" (n={c.n})"
+            out.append("–" if c is None else f"{c.mean:.2f}{n}")
+        return out
+
+    header = ["Method", "seeds", *(f"it {i}" for i in iterations)]
+    lines = ["#### Surrogate fidelity: held-out probe designs", "", PROBE_NOTE, ""]
+    lines += ["Spearman correlation, score vs zero-shot return (mean over seeds):", ""]
+    lines += _table(
+        header, [[m, str(n_seeds[m]), *per_iteration(p.rho, m)] for m, p in probes.items()]
+    )
+    lines += ["", "Overestimation, score minus realised discounted return (mean over seeds):", ""]
+    lines += _table(
+        header,
+        [[m, str(n_seeds[m]), *per_iteration(p.overestimation, m)] for m, p in probes.items()],
+    )
+    rows = [
+        [
+            m,
+            str(n_seeds[m]),
+            str(p.n_designs),
+            _fmt(p.mean_rho),
+            "–" if p.positive is None else f"{100 * p.positive:.0f} %",
+            _fmt(p.mean_overestimation),
+        ]
+        for m, p in probes.items()
+    ]
+    summary = [
+        "Method",
+        "seeds",
+        "probe designs",
+        "mean Spearman",
+        "rho > 0",
+        "mean overestimation",
+    ]
+    lines += ["", *_table(summary, rows), ""]
+    if table.probe_comparisons:
+        tests = "; ".join(
+            f"{c.a} ({c.mean_a:.2f}, {c.n_a} seeds) vs {c.b} ({c.mean_b:.2f}, {c.n_b} seeds): "
+            f"p = {format_p(c.p)}"
+            for c in table.probe_comparisons
+        )
+        lines += [f"Welch's t-test on the per-seed mean Spearman: {tests}.", ""]
+    return lines
 
 
 def _ablation_section(table: Table) -> list[str]:
@@ -183,37 +451,71 @@ def _ablation_section(table: Table) -> list[str]:
         "(the paper's 'initial rewards'); `eval`: the deterministic evaluation after each "
         "design's training, pooled over seeds and designs.",
         "",
-        ab.sentence,
+        ablation_sentence(ab),
         "",
     ]
     return lines
 
 
-def _paper_section(env_id: str) -> list[str]:
-    rows = [
-        [
-            f"{PAPER_METHOD_NAMES[m]} (`{m}`)",
-            *(
-                _fmt(Cell(a, b, 0))
-                for a, b in zip(r.means, r.stds, strict=True)  # n is not stated
-            ),
-            f"{r.mean:.2f}",
-        ]
-        for m, r in PAPER_TABLE[env_id].items()
-    ]
-    paper_p = ", ".join(
-        f"{a} vs {b}: {format_p(PAPER_P_VALUES[env_id][(a, b)])}" for a, b in PAPER_COMPARISONS
+def _paper_section(table: Table) -> list[str]:
+    """The paper's table with our numbers beside it (its layout: #2, #4, ..., #20 and the mean
+    of those columns), then each pair the paper tests, its verdict and ours."""
+    env_id = table.env_id
+    columns = [k - 1 for k in PAPER_ITERATIONS]
+    rows = []
+    for m, r in PAPER_TABLE[env_id].items():
+        name = f"{PAPER_METHOD_NAMES[m]} (`{m}`)"
+        cells = (_fmt(Cell(a, b, 0)) for a, b in zip(r.means, r.stds, strict=True))  # n unstated
+        rows.append([f"{name}, paper", *cells, f"{r.mean:.2f}"])
+        if m in table.methods:
+            s = table.methods[m]
+            ours = [_fmt(s.cells.get(k), s.n_seeds) for k in columns]
+            rows.append([f"{name}, ours (n={s.n_seeds})", *ours, _fmt(table.paper_means.get(m))])
+    ours_last = max(len(s.cells) for s in table.methods.values()) - 1
+    reach = [k + 1 for k in columns if k <= ours_last]
+    short = (
+        f" Our runs reach only #{reach[-1]}: our Mean is over #2–#{reach[-1]}, the paper's over "
+        "#2–#20, so they are not the same quantity."
+        if reach and reach[-1] < PAPER_ITERATIONS[-1]
+        else ""
     )
-    return [
-        '#### The paper\'s table (Table "Morphology optimization results")',
+    lines = [
+        '#### The paper\'s table (Table "Morphology optimization results") and ours beside it',
         "",
-        f"The paper's budget: {PAPER_BUDGET} Its `#k` is our iteration k-1.",
+        f"The paper's budget: {PAPER_BUDGET} Its `#k` is our iteration k-1. Our rows: mean ± std "
+        "over seeds of the evaluation return at each column; Mean: each seed's mean over these "
+        f"columns, then mean ± std over seeds (our budget is above, not the paper's).{short}",
         "",
         *_table(["Method", *(f"#{k}" for k in PAPER_ITERATIONS), "Mean"], rows),
         "",
-        f"The paper's p-values: {paper_p}.",
+    ]
+    bullets = []
+    for a, b in PAPER_COMPARISONS:
+        paper_p = format_p(PAPER_P_VALUES[env_id][(a, b)])
+        ours = next((c for c in table.paper_pairs if {c.a, c.b} == {a, b}), None)
+        first, second = sorted((a, b), key=paper_ordering(env_id).index)
+        said = (
+            f"{first} > {second} (p = {paper_p})"
+            if PAPER_P_VALUES[env_id][(a, b)] < SIGNIFICANT
+            else f"no significant difference (p = {paper_p})"
+        )
+        text = f"- {PAPER_METHOD_NAMES[a]} vs {PAPER_METHOD_NAMES[b]}: the paper finds {said}; "
+        if ours is None:
+            text += "we have no later iterations of both."
+        else:
+            text += (
+                f"ours on the later iterations {first} {ours.mean_a:.2f} ({ours.n_a} seeds) vs "
+                f"{second} {ours.mean_b:.2f} ({ours.n_b} seeds): {pair_verdict(ours)}."
+            )
+        bullets.append(text)
+    lines += [
+        "The paper's pairs (its p: a Student t-test over its ten columns; ours: Welch's over "
+        "seeds on each seed's mean over its later iterations):",
+        "",
+        *bullets,
         "",
     ]
+    return lines
 
 
 def _links(report: Report, paths: list[Path]) -> list[str]:
@@ -223,9 +525,10 @@ def _links(report: Report, paths: list[Path]) -> list[str]:
 def _table_section(report: Report, table: Table, images: list[Path], level: str) -> list[str]:
     paper_name = PAPER_ENV_NAMES.get(table.env_id)
     lines = [f"{level} {table.title}" + (f" (the paper's {paper_name})" if paper_name else ""), ""]
-    lines += [f"Budget: {table.budget}.", ""]
+    lines += [f"Budget: {describe_budget(table.runs)}.", ""]
     if table.settings:
-        lines += ["Settings that differ between methods: " + "; ".join(table.settings) + ".", ""]
+        settings = "; ".join(settings_lines(table))
+        lines += [f"Settings that differ between methods: {settings}.", ""]
     if table.empty_runs:
         labels = ", ".join(f"{r.method}/seed{r.seed}" for r in table.empty_runs)
         lines += [f"Started, no design iteration yet: {labels}.", ""]
@@ -238,10 +541,10 @@ def _table_section(report: Report, table: Table, images: list[Path], level: str)
     if table.ablation is None:  # an ablation's designs are a fixed sequence: none is initial
         lines += ["#### Initial and later (optimized) design iterations", ""]
         lines += [*_split_table(table), ""]
-        if table.initial_note:
-            lines += [table.initial_note, ""]
-        if table.ordering_sentence:
-            lines += [table.ordering_sentence, ""]
+        if note := initial_note(table):
+            lines += [note, ""]
+        if sentence := ordering_sentence(table):
+            lines += [sentence, ""]
         ordering = " > ".join(table.ordering)
         lines += [f"All methods by mean return on the later iterations: {ordering}.", ""]
     if table.comparisons:
@@ -261,12 +564,14 @@ def _table_section(report: Report, table: Table, images: list[Path], level: str)
         lines += [*_beta_table(table), ""]
         lines += _links(report, [by_name["beta"]] if "beta" in by_name else [])
         lines += [""]
+    if table.probes:
+        lines += _probe_section(table)
     if table.ablation is not None:
         lines += _ablation_section(table)
         lines += _links(report, [by_name["ablation"]] if "ablation" in by_name else [])
         lines += [""]
     elif table.env_id in PAPER_TABLE:
-        lines += _paper_section(table.env_id)
+        lines += _paper_section(table)
     return lines
 
 
@@ -337,6 +642,14 @@ def _cell_dict(c: Cell | None) -> dict[str, Any] | None:
     return None if c is None else vars(c)
 
 
+def _seeds(values: dict[int, float]) -> dict[str, float]:
+    return {str(k): v for k, v in values.items()}
+
+
+def _pair_dict(c: PairCheck) -> dict[str, Any]:
+    return {**vars(c), "same_order": c.same_order, "appears": c.appears}
+
+
 def report_to_dict(report: Report) -> dict[str, Any]:
     """The content of ``results.json``."""
 
@@ -363,13 +676,15 @@ def report_to_dict(report: Report) -> dict[str, Any]:
             "group": t.group,
             "env_id": t.env_id,
             "slug": t.slug,
-            "budget": t.budget,
+            "budget": describe_budget(t.runs),
             "columns": t.columns,
             "methods": {m: stats_dict(s) for m, s in t.methods.items()},
             "comparisons": [vars(c) for c in t.comparisons],
             "ordering": t.ordering,
             "paper_ordering": paper_ordering(t.env_id),
-            "ordering_sentence": t.ordering_sentence,
+            "ordering_sentence": ordering_sentence(t),
+            "paper_pairs": [_pair_dict(c) for c in t.paper_pairs],
+            "paper_layout_means": {m: _cell_dict(c) for m, c in t.paper_means.items()},
         }
         if t.budget_matched is not None:
             entry["budget_matched"] = {
@@ -380,8 +695,30 @@ def report_to_dict(report: Report) -> dict[str, Any]:
                 },
             }
         entry["beta"] = {
-            m: {"episodes": b.n, "inside_0_1": b.inside, "mean": b.mean} for m, b in t.betas.items()
+            m: {
+                "episodes": b.n,
+                "inside_0_1": b.inside,
+                "mean": b.mean,
+                "mean_initial": b.initial_mean,
+                "mean_later": b.later_mean,
+            }
+            for m, b in t.betas.items()
         }
+        if t.probes:
+            entry["probe"] = {
+                "methods": {
+                    m: {
+                        "n_designs": p.n_designs,
+                        "spearman": {str(i): _seeds(v) for i, v in p.rho.items()},
+                        "overestimation": {str(i): _seeds(v) for i, v in p.overestimation.items()},
+                        "seed_spearman": _seeds(p.seed_rho),
+                        "seed_overestimation": _seeds(p.seed_overestimation),
+                        "share_positive": p.positive,
+                    }
+                    for m, p in t.probes.items()
+                },
+                "comparisons": [_pair_dict(c) for c in t.probe_comparisons],
+            }
         if t.ablation is not None:
             ab = t.ablation
             entry["ablation"] = {
@@ -401,7 +738,7 @@ def report_to_dict(report: Report) -> dict[str, Any]:
                     }
                     for c in ab.claims
                 ],  # fmt: skip
-                "sentence": ab.sentence,
+                "sentence": ablation_sentence(ab),
             }
         tables.append(entry)
     return {

@@ -1,4 +1,4 @@
-"""Statistics of the leaderboard: mean/std, Welch's t-test, IQM with a bootstrap CI.
+"""Statistics of the leaderboard: mean/std, Welch's t-test, Spearman's rho, IQM with a CI.
 
 The IQM (interquartile mean) follows rliable's definition, ``scipy.stats.trim_mean(x, 0.25)``
 (``rliable.metrics.aggregate_iqm``): it drops ``int(0.25 * n)`` values at each end and averages
@@ -46,6 +46,15 @@ def welch_pvalue(a: ArrayLike, b: ArrayLike) -> float | None:
     if x.size < 2 or y.size < 2 or (np.ptp(x) == 0 and np.ptp(y) == 0):
         return None
     return float(stats.ttest_ind(x, y, equal_var=False).pvalue)
+
+
+def spearman(a: ArrayLike, b: ArrayLike) -> float | None:
+    """Spearman's rank correlation, ``scipy.stats.spearmanr``; ``None`` where it is undefined
+    (fewer than two pairs, or a constant sample)."""
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if x.size < 2 or np.ptp(x) == 0 or np.ptp(y) == 0:
+        return None
+    return float(stats.spearmanr(x, y).statistic)
 
 
 def format_p(p: float | None) -> str:
