@@ -1,20 +1,38 @@
-"""The README's Python snippets run as written (each fenced ``python`` block on its own, in a
-temporary working directory), so they stay true."""
+"""The Python snippets of the README and of the documentation's hand-written pages run as
+written (each fenced ``python`` block on its own, in a temporary working directory), so they
+stay true: a broken example or a renamed API fails here.
+
+The pages that ``docs/_ext/c2docs.py`` generates at build time (``docs/envs/``,
+``docs/results/``, ``docs/_generated/``) are not read: they are made from the code itself."""
 
 import re
 from pathlib import Path
 
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.DOTALL)
+ROOT = Path(__file__).resolve().parents[1]
+GENERATED = ("docs/_build", "docs/_generated", "docs/envs", "docs/results")
+PAGES = [ROOT / "README.md"] + sorted(
+    path
+    for path in (ROOT / "docs").rglob("*.md")
+    if not path.relative_to(ROOT).as_posix().startswith(GENERATED)
+)
+BLOCKS = [
+    (path.relative_to(ROOT).as_posix(), index, block)
+    for path in PAGES
+    for index, block in enumerate(re.findall(r"```python\n(.*?)```", path.read_text(), re.DOTALL))
+]
 
 
-def test_the_readme_has_snippets():
-    assert len(BLOCKS) >= 4
+def test_the_readme_and_the_docs_have_snippets():
+    pages = {page for page, _, _ in BLOCKS}
+    assert "README.md" in pages and len(pages) >= 4
+    assert len(BLOCKS) >= 6
 
 
-@pytest.mark.parametrize("index", range(len(BLOCKS)))
-def test_readme_snippet_runs(index, tmp_path, monkeypatch):
+@pytest.mark.parametrize(
+    "page, index, block", BLOCKS, ids=[f"{page}:{index}" for page, index, _ in BLOCKS]
+)
+def test_snippet_runs(page, index, block, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    exec(compile(BLOCKS[index], f"README.md python block {index}", "exec"), {"__name__": "readme"})
+    exec(compile(block, f"{page} python block {index}", "exec"), {"__name__": "docs_snippet"})

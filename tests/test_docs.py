@@ -1,0 +1,134 @@
+"""The documentation matches the code: every registered env has its page and its three
+pictures, the generated tables come from the code, and the paper-fidelity page's stated
+defaults are the code's defaults. (The snippets of the pages run in ``tests/test_readme.py``;
+CI also builds the site with warnings as errors.)"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from PIL import Image
+
+import c2envs
+
+DOCS = Path(__file__).resolve().parents[1] / "docs"
+sys.path.insert(0, str(DOCS))
+sys.path.insert(0, str(DOCS / "_ext"))
+
+import c2docs  # noqa: E402
+from render_envs import DESIGNS, HEIGHT, WIDTH, image_path  # noqa: E402
+
+
+@pytest.mark.parametrize("env_id", c2envs.ENV_IDS)
+def test_every_registered_env_has_its_three_pictures(env_id):
+    frames = []
+    for design in DESIGNS:
+        path = image_path(env_id, design)
+        assert path.is_file(), f"{path} is missing: run MUJOCO_GL=egl python docs/render_envs.py"
+        image = Image.open(path)
+        assert image.size == (WIDTH, HEIGHT)
+        frames.append(np.asarray(image.convert("RGB"), dtype=np.int16))
+    # Three different designs make three different pictures.
+    for a, b in ((0, 1), (1, 2), (0, 2)):
+        assert np.abs(frames[a] - frames[b]).mean() > 0.5
+
+
+@pytest.mark.parametrize("env_id", c2envs.ENV_IDS)
+def test_env_page_has_the_design_table_pictures_and_docstring(env_id):
+    page = c2docs.env_page(env_id)
+    env = gym.make(env_id)
+    unwrapped = env.unwrapped
+    env.close()
+    assert page.startswith(f"# {env_id}\n")
+    for design in DESIGNS:
+        assert f"../images/envs/{env_id}_{design}.png" in page
+    rows = [line for line in page.splitlines() if line.startswith("| ")]
+    for index, name in enumerate(unwrapped.morph_names):
+        low, high = unwrapped.morph_space.low[index], unwrapped.morph_space.high[index]
+        assert any(
+            row.startswith(f"| {index} | `{name}` | [{low:.4g}, {high:.4g}] |") for row in rows
+        ), name
+    for part in unwrapped.observation_structure:
+        assert any(row.startswith(f"| `{part}` |") for row in rows), part
+    # The class docstring follows, with Gymnasium's sections.
+    assert "## Action Space" in page and "## Rewards" in page and "## Arguments" in page
+
+
+def test_env_page_shows_what_each_parameter_scales_from_the_spec():
+    page = c2docs.env_page("C2HalfCheetah-v0")
+    assert (
+        "| 0 | `back_thigh` | [0.5, 1.5] | 1 | 0.29 | capsules: `bthigh`; bodies: `bshin` |" in page
+    )
+    # Both mass models: the default design weighs the same, a longer one only under "density".
+    mass_rows = {row.split(" | ")[0]: row for row in page.splitlines() if row.startswith("| ")}
+    density, fixed = (float(x) for x in mass_rows["| default"].strip(" |").split(" | ")[1:])
+    assert density == pytest.approx(fixed)
+    density, fixed = (float(x) for x in mass_rows["| high"].strip(" |").split(" | ")[1:])
+    assert density > fixed
+
+
+def test_docstring_markdown_joins_wrapped_table_rows_and_converts_roles():
+    doc = """
+    | a | b |
+    |---|---|
+    | x | long text
+    continued |
+    See :class:`c2envs.cpg.CPG`.
+    """
+    text = c2docs.markdown_docstring(doc)
+    assert "| x | long text continued |" in text
+    assert "{py:class}`c2envs.cpg.CPG`" in text
+
+
+def test_run_directory_table_lists_every_path_of_run_directory():
+    from c2bench import RunDirectory
+
+    table = c2docs.rundir_table()
+    rows = [line for line in table.splitlines() if line.startswith("| `")]
+    names = [row.split("`")[1] for row in rows]
+    assert "designs.jsonl" in names and "summary.json" in names
+    root = Path("RUN")
+    for value in vars(RunDirectory(root)).values():
+        if isinstance(value, Path) and value != root:
+            path = value.relative_to(root).as_posix()
+            assert any(
+                n.rstrip("/") == path or n.startswith(path + "/") or path.startswith(n.rstrip("/"))
+                for n in (name.replace("NNN", "").replace("*", "") for name in names)
+            ), path
+
+
+def test_simple_table_reads_rows_wider_than_their_border():
+    lines = ["=====  ====", "a.txt  first", "wider_name.json  second", "   more", "=====  ===="]
+    rows, after = c2docs._simple_table(lines)
+    assert rows == [("a.txt", "first"), ("wider_name.json", "second more")]
+    assert after == 5
+
+
+def test_config_and_method_tables_come_from_the_registries():
+    from c2algos.codesign import METHODS, RunConfig
+
+    config = c2docs.config_table()
+    defaults = RunConfig()
+    assert f"| `episode_length` | `{defaults.episode_length!r}` |" in config
+    assert f"| `beta_rule` | `{defaults.beta_rule!r}` |" in config
+    methods = c2docs.methods_table()
+    for name in METHODS:
+        assert f"| `{name}` |" in methods
+
+
+def test_results_pages_mirror_every_committed_leaderboard(tmp_path, monkeypatch):
+    monkeypatch.setattr(c2docs, "RESULT_PAGES", tmp_path / "results")
+    boards = c2docs.copy_results()
+    committed = sorted(p.parent.name for p in c2docs.RESULTS.glob("*/LEADERBOARD.md"))
+    assert boards == committed and "tenth" in boards
+    index = (tmp_path / "results" / "index.md").read_text()
+    for name in boards:
+        assert f"{name}/LEADERBOARD" in index
+        page = tmp_path / "results" / name / "LEADERBOARD.md"
+        assert page.read_text().splitlines()[0].startswith("# Leaderboard")
+        for plot in (c2docs.RESULTS / name / "plots").glob("*.png"):
+            assert (page.parent / "plots" / plot.name).read_bytes() == plot.read_bytes()
