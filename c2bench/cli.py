@@ -8,6 +8,8 @@ continues).
 from __future__ import annotations
 
 import argparse
+import os
+import re
 import shlex
 import sys
 from importlib import metadata
@@ -23,6 +25,8 @@ def load_plugins(modules: list[str] = ()) -> None:
     that names a callable is called."""
     import importlib
 
+    if modules and os.getcwd() not in sys.path and "" not in sys.path:
+        sys.path.insert(0, os.getcwd())  # as ``python -m`` does: modules of the current folder
     for module in modules:
         try:
             importlib.import_module(module)
@@ -93,7 +97,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--method", default="c2", help="co-design method (default: c2)")
     run.add_argument("--profile", default="smoke", help="profile name or .toml path")
     run.add_argument("--seed", type=int, default=0)
-    run.add_argument("--out", type=Path, required=True, help="run directory")
+    run.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="run directory (default: a new runs/ENV-METHOD-seedS-N, N counting up)",
+    )
     run.add_argument("--resume", action="store_true", help="continue the run in --out")
     run.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:N")
     run.add_argument(
@@ -109,11 +118,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         metavar="KEY=VALUE",
         help="an env constructor argument (VALUE: a TOML value), repeatable; saved in "
-        "config.json and used for every env of the run",
+        "the run's config and used for every env of the run",
     )
     run.add_argument(
         "--threads",
-        type=int,
+        type=_positive_int,
         default=1,
         help="torch intra-op threads (default 1: fastest for these small networks on a CPU; "
         "resume with the same count to reproduce a run exactly)",
@@ -149,6 +158,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _positive_int(text: str) -> int:
+    """``--threads``: an integer >= 1 (argparse names the flag in its error)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return value
+
+
+def new_run_dir(env_id: str, method: str, seed: int, parent: Path = Path("runs")) -> Path:
+    """The first free ``parent/ENV-METHOD-seedS-N`` (N = 1, 2, ...): ``c2 run`` without
+    ``--out`` starts a new run there, so the same command can be run again as written."""
+    stem = re.sub(r"[^A-Za-z0-9._-]+", "_", f"{env_id}-{method}-seed{seed}")
+    n = 1
+    while (parent / f"{stem}-{n}").exists():
+        n += 1
+    return parent / f"{stem}-{n}"
+
+
 def _resume_command(args: argparse.Namespace) -> str:
     """The ``c2 run ... --resume`` line that continues this run."""
     argv = [*(f"--import={m}" for m in args.imports), "run", "--env", args.env]
@@ -174,6 +204,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         config = resolve_config(
             args.env, args.method, args.profile, args.seed, args.device, overrides, env_kwargs
         )
+        if args.out is None:
+            if args.resume:
+                raise ValueError("--resume needs --out: the run directory to continue")
+            args.out = new_run_dir(args.env, args.method, args.seed)
+            print(f"c2: run directory {args.out}", file=sys.stderr)
         run = CoDesignRun(config, args.out, resume=args.resume, progress=not args.no_progress)
         summary = run.run()
     except RunLockedError as err:

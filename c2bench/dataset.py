@@ -72,7 +72,7 @@ def export_dataset(run_dir: Path | str, out: Path | str, dataset_id: str | None 
         n = len(chunk["observations"])
         observations = np.concatenate([chunk["observations"], chunk["next_observations"][-1:]])
         terminal = chunk["dones"].astype(bool) & ~chunk["timeouts"].astype(bool)
-        iteration, episode = int(name[2:6]), int(name[9:14])
+        iteration, episode = rundir.chunk_key(name)
         episodes.append(
             EpisodeBuffer(
                 id=k,

@@ -84,6 +84,10 @@ def parse_assignment(item: str, what: str = "override") -> tuple[str, Any]:
     return key, parse_value(raw)
 
 
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
 def resolve_config(
     env_id: str,
     method: str,
@@ -107,9 +111,11 @@ def resolve_config(
     merged = {**env_facts(env_id), **values, **overrides}
     per_step = merged.pop("beta_target_return_per_step", None)
     if per_step is not None and "beta_target_return" not in {**values, **overrides}:
-        merged["beta_target_return"] = float(per_step) * merged.get(
-            "episode_length", RunConfig.episode_length
-        )
+        if not _is_number(per_step):
+            raise ValueError(f"beta_target_return_per_step = {per_step!r} must be a number")
+        length = merged.get("episode_length", RunConfig.episode_length)
+        if _is_number(length):  # else the validation below names episode_length
+            merged["beta_target_return"] = float(per_step) * length
     unknown = sorted(set(merged) - set(field_names()))
     if unknown:
         raise ValueError(f"unknown config key(s) {unknown}; known keys: {field_names()}")

@@ -8,6 +8,7 @@ the next safe point (after the episode's checkpoint) and raise :class:`Interrupt
 
 from __future__ import annotations
 
+import shutil
 import signal
 import time
 import warnings
@@ -16,11 +17,11 @@ from pathlib import Path
 from typing import Any
 
 from c2algos.codesign import CoDesign, RunConfig
-from c2algos.codesign.loop import check_config
+from c2algos.codesign.loop import check_config, resolve_device
 from c2algos.codesign.trainer import Chunk
 from c2bench.history import add_design, rebuild_history
 from c2bench.run_plots import plot_beta, plot_designs
-from c2bench.rundir import RunDataError, RunDirectory, atomic_write_bytes
+from c2bench.rundir import RunDataError, RunDirectory
 
 
 class Interrupted(Exception):
@@ -49,6 +50,25 @@ class CoDesignRun:
         self, config: RunConfig, out_dir: Path | str, resume: bool = False, progress: bool = True
     ) -> None:
         self.dir = RunDirectory(out_dir)
+        self._check_presence(resume)
+        check_config(config)  # before anything is written
+        resolve_device(config.device)  # a device this machine lacks is refused here too
+        self.config = config
+        self.show_progress = progress
+        self._stack = ExitStack()
+        self._stop_signal: int | None = None
+        self._refused = False
+        self.checkpoint_s = 0.0
+        self._bar = None
+        try:
+            self._open(resume, new_folder=not self.dir.root.exists())
+        except BaseException as err:
+            # An error refuses the start; a kill (SystemExit, Ctrl-C) leaves a resumable run.
+            self._refused = isinstance(err, Exception)
+            self._stack.close()
+            raise
+
+    def _check_presence(self, resume: bool) -> None:
         if resume and not self.dir.exists():
             raise FileNotFoundError(f"{self.dir.root} holds no run to resume (no config.json)")
         if not resume and self.dir.exists():
@@ -56,38 +76,23 @@ class CoDesignRun:
                 f"{self.dir.root} already holds a run; pass --resume to continue it "
                 "or choose another --out"
             )
-        check_config(config)  # before anything is written
-        self.config = config
-        self.show_progress = progress
-        self._stack = ExitStack()
-        self._stop_signal: int | None = None
-        self.checkpoint_s = 0.0
-        self._bar = None
-        try:
-            self._open(resume)
-        except BaseException:
-            self._stack.close()
-            raise
 
-    def _open(self, resume: bool) -> None:
+    def _remove_if_refused(self) -> None:
+        """A start refused after its folder was made leaves no folder behind."""
+        if self._refused:
+            shutil.rmtree(self.dir.root, ignore_errors=True)
+
+    def _open(self, resume: bool, new_folder: bool) -> None:
         self._stack.enter_context(self.dir.lock())
-        self.dir.remove_stray_temps()
-        if resume:
-            # Through RunConfig: a key added since that run began counts at its default.
-            theirs = RunConfig.from_dict(self.dir.read_config()).to_dict()
-            mine = self.config.to_dict()
-            differing = sorted(
-                k for k in set(mine) | set(theirs) if k != "device" and mine.get(k) != theirs.get(k)
-            )
-            if differing:
-                raise ValueError(
-                    f"{self.dir.root} holds another run's config (differs in {differing}); "
-                    "it is not overwritten: choose another --out"
-                )
-        # A fresh run never continues a checkpoint: one left in a directory without a
-        # config.json (deleted, or written by a dying process) belongs to an unknown run.
-        loaded = self.dir.load_checkpoint() if resume else None
+        if new_folder and not resume:
+            self._stack.callback(self._remove_if_refused)  # runs before the lock is released
+        self._check_presence(resume)  # again, now that no other process can start it
+        self.dir.check_contained()
+        # Every check reads only; the directory changes after the last one passed.
+        loaded = self._verified_checkpoint() if resume else None
         if loaded is None:  # nothing to resume from: forget any partial results first
+            # A fresh run never continues a checkpoint: one left in a directory without a
+            # config.json (deleted, or written by a dying process) belongs to an unknown run.
             self.dir.start_over()
         self.codesign = CoDesign(
             self.config,
@@ -96,7 +101,7 @@ class CoDesignRun:
         )
         self._stack.callback(self.codesign.close)
         if not resume:
-            self.dir.write_config(self.config.to_dict())
+            self.dir.create(self.config.to_dict())
         if loaded is None:
             self.coverage: dict[str, Any] = {"design_rows": 0, "episode_rows": 0, "chunks": {}}
             self._checkpoint()
@@ -104,10 +109,11 @@ class CoDesignRun:
             state, self.coverage, warning = loaded
             if warning:
                 warnings.warn(f"{self.dir.root}: {warning}", stacklevel=2)
-            self.dir.restore_tables(self.coverage)
-            self.dir.remove_stale_chunks(self.coverage["chunks"])
-            self.dir.read_episodes()  # RunDataError for a damaged row
+            self.dir.restore(self.coverage)
             self.codesign.load_state_dict(state, self.dir.load_chunks(self.coverage["chunks"]))
+            best = self.codesign.progress.best
+            if best is not None:
+                self.dir.restore_best_policy(best["iteration"])
         cfg, space = self.config, self.codesign.space
         self.bounds = {
             name: (float(lo), float(hi))
@@ -117,8 +123,45 @@ class CoDesignRun:
             self.dir.study_storage(),
             {"env_id": cfg.env_id, "method": cfg.method, "seed": cfg.seed, "profile": cfg.profile},
             self.bounds,
-            self.dir.read_designs(),  # RunDataError for a damaged line
+            self.dir.read_designs(),
         )
+
+    def _verified_checkpoint(self) -> tuple[dict[str, Any], dict[str, Any], str | None] | None:
+        """The checkpoint to resume from, with every check done and nothing changed yet: the
+        config, the checkpoint's hash and identity, the tables, chunks and policies it
+        covers, and the shapes of its tensors against this config's networks.
+
+        Raises:
+            ValueError: the directory holds another run's config.
+            RunDataError: naming what fails.
+        """
+        # Through RunConfig: a key added since that run began counts at its default.
+        theirs = RunConfig.from_saved(self.dir.read_config()).to_dict()
+        mine = self.config.to_dict()
+        differing = sorted(
+            k for k in set(mine) | set(theirs) if k != "device" and mine.get(k) != theirs.get(k)
+        )
+        if differing:
+            raise ValueError(
+                f"{self.dir.root} holds another run's config (differs in {differing}); "
+                "it is not overwritten: choose another --out"
+            )
+        loaded = self.dir.load_checkpoint()
+        if loaded is None:
+            return None
+        state, coverage, _ = loaded
+        self.dir.verify_coverage(coverage)
+        reference = CoDesign(self.config)  # no files: only its tensors' shapes are needed
+        try:
+            mismatch = _shape_mismatch(reference.state_dict(), state, "state")
+        finally:
+            reference.close()
+        if mismatch:
+            raise RunDataError(
+                f"{self.dir.checkpoint}: {mismatch}: it was not written by a run of this "
+                f"config ({self.config.env_id}, {self.config.method}); nothing was changed"
+            )
+        return loaded
 
     # ------------------------------------------------------------------ callback
     def on_episode(self, row: dict[str, Any], chunk: Chunk) -> None:
@@ -133,14 +176,9 @@ class CoDesignRun:
     def on_design(self, record: dict[str, Any], is_best: bool) -> None:
         record["timing_s"]["checkpointing"] = self.checkpoint_s
         self.checkpoint_s = 0.0
-        policy = self.dir.policy_path(record["iteration"])
-        tmp = policy.with_name(f".{policy.name}.tmp")
-        policy.parent.mkdir(exist_ok=True)
-        self.codesign.trainer.individual.save(tmp)
-        tmp.replace(policy)
-        if is_best:
-            atomic_write_bytes(self.dir.best_policy, policy.read_bytes())
-        record["policy"] = str(policy.relative_to(self.dir.root))
+        record["policy"] = self.dir.save_policy(
+            record["iteration"], self.codesign.trainer.individual.save, is_best
+        )
         record["policy_class"] = _qualified_name(type(self.codesign.trainer.individual))
         self.dir.append_design(record)
         self.coverage["design_rows"] += 1
@@ -154,6 +192,10 @@ class CoDesignRun:
                 + ("" if pop is None else f", population {pop:.1f}")
                 + ("" if record["surrogate"] is None else f", surrogate {record['surrogate']:.4g}")
             )
+
+    def on_probe(self, record: dict[str, Any]) -> None:
+        # Before its design row: a resume truncates probe.jsonl to the rows designs.jsonl has.
+        self.dir.append_probe(record)
 
     def should_stop(self) -> bool:
         return self._stop_signal is not None
@@ -200,7 +242,8 @@ class CoDesignRun:
         unwrapped = codesign.env.unwrapped
         unwrapped.set_morph(best["morph"])
         suffix = getattr(unwrapped, "design_file_suffix", ".xml")
-        exported = unwrapped.export_design(self.dir.root / f"best_design{suffix}")
+        design_file = self.dir.best_design_path(suffix)
+        exported = unwrapped.export_design(design_file)
         exported.pop("path", None)  # absolute; the file is best_design_file in the run dir
         title = f"{self.config.method} on {self.config.env_id}"
         plot_designs(self.dir.read_designs(), self.dir.plot, title=title)
@@ -212,7 +255,7 @@ class CoDesignRun:
             "seed": self.config.seed,
             "profile": self.config.profile,
             "best": best,
-            "best_design_file": f"best_design{suffix}",
+            "best_design_file": design_file.name,
             "best_design_export": exported,
             "individual_class": type(codesign.trainer.individual).__name__,
             "policy_class": _qualified_name(type(codesign.trainer.individual)),
@@ -221,6 +264,33 @@ class CoDesignRun:
         }
         self.dir.write_summary(summary)
         return summary
+
+
+def _shape_mismatch(expected: Any, found: Any, where: str) -> str | None:
+    """The first tensor of ``found`` whose shape differs from the one at the same place in
+    ``expected`` (a fresh state of this config), or ``None``. Entries present in only one
+    are skipped: a state fills in as it runs (optimiser moments, histories)."""
+    import torch as th
+
+    if isinstance(expected, th.Tensor):
+        if not isinstance(found, th.Tensor):
+            return f"{where} is not a tensor"
+        if found.shape != expected.shape:
+            return f"{where} has shape {tuple(found.shape)}, this run's {tuple(expected.shape)}"
+        return None
+    if isinstance(expected, dict) and isinstance(found, dict):
+        pairs = [(expected[k], found[k], f"{where}.{k}") for k in expected if k in found]
+    elif isinstance(expected, list | tuple) and isinstance(found, list | tuple):
+        pairs = [
+            (e, f, f"{where}[{i}]") for i, (e, f) in enumerate(zip(expected, found, strict=False))
+        ]
+    else:
+        return None
+    for e, f, w in pairs:
+        problem = _shape_mismatch(e, f, w)
+        if problem:
+            return problem
+    return None
 
 
 def _qualified_name(cls: type) -> str:

@@ -2,11 +2,13 @@
 
 =============================  ==========================================================
 ``config.json``                the full resolved :class:`~c2algos.codesign.RunConfig`
+``identity.json``              the run's creation id, written once with ``config.json``
 ``designs.jsonl``              one JSON object per finished design iteration
 ``episodes.csv``               one row per training episode (:data:`EPISODE_COLUMNS`)
 ``optuna.journal``             the Optuna studies (``optuna-dashboard optuna.journal``)
 ``logs/session-K/``            SB3 logger output (CSV, TensorBoard when installed) per launch
-``checkpoints/state.pt``       the loop's state (tensors and plain values) and what it covers
+``checkpoints/state.pt``       the loop's state (tensors and plain values), what it covers
+                               and the run's identity
 ``checkpoints/state.pt.sha256``  its SHA-256, written before it
 ``checkpoints/state.prev.pt``  the previous good checkpoint (and its ``.sha256``)
 ``checkpoints/episodes/``      one ``.npz`` of transitions per training episode
@@ -19,15 +21,27 @@
                                per design iteration, the probe designs' surrogate scores and
                                zero-shot returns of the population policy
 ``summary.json``               written last: ``status: complete`` and the best design
-``.lock``                      held (``flock``) by the process that runs the directory
+``bench.log``                  a sweep's (``c2 bench run``) stdout and stderr of this run
+``.lock``                      held (``flock``) by the process that runs the directory;
+                               removed when it ends
 =============================  ==========================================================
 
 Every file is written through a temp file and a rename, so a kill -9 leaves either the old or
-the new version. Keeping the previous checkpoint takes two renames (``state.pt`` and its hash
-file); resuming completes a rotation that a kill cut between them. A checkpoint records how
-many table rows and which episode chunks (with their SHA-256) it covers; resuming truncates the
-tables to that, verifies the chunks, and falls back to the previous checkpoint when the newest
-fails its hash.
+the new version; tables are appended a line at a time, with ``\\n`` line ends. Keeping the
+previous checkpoint takes two renames (``state.pt`` and its hash file); resuming completes a
+rotation that a kill cut between them.
+
+A checkpoint carries the run's identity (:meth:`RunDirectory.identity`: env id, method, seed,
+the SHA-256 of the rest of the config and the creation id of ``identity.json``) and what it
+covers: how many table rows and which episode chunks, with their SHA-256. Resuming happens in
+two steps: :meth:`RunDirectory.load_checkpoint` and :meth:`RunDirectory.verify_coverage` read
+and check everything (identity, hashes, every covered line and chunk, the policies the design
+rows name) without changing a byte, and only then :meth:`RunDirectory.restore` truncates the
+tables to what the checkpoint covers and deletes what it does not.
+
+Every path the class reads, writes or deletes is resolved first, and one that leads outside
+the run directory (a symbolic link) is refused with :class:`RunDataError`;
+:meth:`RunDirectory.check_contained` checks the whole tree at once.
 
 Trust: checkpoints are read with ``torch.load(weights_only=True)``, which executes no code, but
 ``best_individual.zip`` is an SB3 zip whose loading unpickles Python objects. Load models only
@@ -43,10 +57,13 @@ import io
 import json
 import math
 import os
+import re
 import shutil
 import tempfile
-from collections.abc import Iterator
+import uuid
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
@@ -55,10 +72,16 @@ import optuna
 
 EPISODE_COLUMNS = ("iteration", "episode", "return", "length", "beta", "collector")
 DESIGN_KEYS = ("iteration", "morph", "source", "eval_return")
+IDENTITY_KEYS = ("env_id", "method", "seed", "config_sha256", "run_id")
+# Config keys that may differ between launches of one run (not part of its identity).
+LAUNCH_KEYS = ("device",)
+BENCH_LOG = "bench.log"  # written by the sweep runner, beside the run's own files
+_CHUNK_NAME = re.compile(r"it(\d{4})_ep(\d{5})\.npz")
 
 
 class RunDataError(ValueError):
-    """A run directory's file is missing, malformed or fails its integrity check."""
+    """A run directory's file is missing, malformed, fails its integrity check, belongs to
+    another run or leads outside the directory."""
 
 
 class RunLockedError(RuntimeError):
@@ -95,12 +118,19 @@ def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+def config_sha256(config: dict[str, Any]) -> str:
+    """The SHA-256 of a saved config without the identity and launch keys (canonical JSON)."""
+    rest = {k: v for k, v in config.items() if k not in ("env_id", "method", "seed", *LAUNCH_KEYS)}
+    return _sha256(json.dumps(rest, sort_keys=True, default=str).encode())
+
+
 class RunDirectory:
     """Paths and I/O of one run directory (see the module docstring for the layout)."""
 
     def __init__(self, root: Path | str) -> None:
         self.root = Path(root)
         self.config = self.root / "config.json"
+        self.identity_file = self.root / "identity.json"
         self.designs = self.root / "designs.jsonl"
         self.episodes = self.root / "episodes.csv"
         self.study = self.root / "optuna.journal"
@@ -108,15 +138,77 @@ class RunDirectory:
         self.previous_checkpoint = self.root / "checkpoints" / "state.prev.pt"
         self.chunks = self.root / "checkpoints" / "episodes"
         self.policies = self.root / "policies"
+        self.logs = self.root / "logs"
         self.best_policy = self.root / "best_individual.zip"
         self.plot = self.root / "eval_return.png"
         self.beta_plot = self.root / "beta.png"
         self.summary = self.root / "summary.json"
         self.probe = self.root / "probe.jsonl"
+        self.bench_log = self.root / BENCH_LOG
         self.lock_file = self.root / ".lock"
+        self._identity: dict[str, Any] | None = None
 
     def exists(self) -> bool:
         return self.config.exists()
+
+    # ------------------------------------------------------------------ containment
+    def _inside(self, path: Path) -> Path:
+        """``path`` itself, after checking that it resolves inside the run directory.
+
+        Raises:
+            RunDataError: it leads outside (through a symbolic link).
+        """
+        root, resolved = self.root.resolve(), path.resolve()
+        if resolved != root and root not in resolved.parents:
+            raise RunDataError(
+                f"{path} leads outside the run directory {self.root} (to {resolved}); "
+                "refusing to use it"
+            )
+        return path
+
+    def check_contained(self, within: Path | str | None = None) -> None:
+        """Check that no file or folder of the run leads outside it (symbolic links included)
+        and, with ``within``, that the run folder itself lies inside ``within`` without a
+        link on the way (how the leaderboard checks the runs it finds).
+
+        Raises:
+            RunDataError: naming the first path that leads elsewhere.
+        """
+        if within is not None:
+            within = Path(within)
+            expected = within.resolve() / self.root.relative_to(within)
+            if self.root.resolve() != expected:
+                raise RunDataError(
+                    f"{self.root} is a symbolic link (to {self.root.resolve()}), not a run "
+                    f"folder inside {within}"
+                )
+        for folder, subfolders, files in os.walk(self.root):  # links are listed, not followed
+            for name in (*subfolders, *files):
+                if os.path.islink(os.path.join(folder, name)):
+                    self._inside(Path(folder) / name)
+
+    # ------------------------------------------------------------------ names
+    def policy_path(self, iteration: int) -> Path:
+        return self.policies / f"iteration-{iteration:03d}.zip"
+
+    def best_design_path(self, suffix: str) -> Path:
+        """Where the best design is exported (``suffix``: the env's, ``.xml`` or ``.urdf``)."""
+        return self._inside(self.root / f"best_design{suffix}")
+
+    def chunk_path(self, iteration: int, episode: int) -> Path:
+        return self.chunks / f"it{iteration:04d}_ep{episode:05d}.npz"
+
+    @staticmethod
+    def chunk_key(name: str) -> tuple[int, int]:
+        """``(iteration, episode)`` of an episode chunk's file name (see :meth:`chunk_path`).
+
+        Raises:
+            RunDataError: the name is not a chunk's.
+        """
+        match = _CHUNK_NAME.fullmatch(Path(name).name)
+        if match is None:
+            raise RunDataError(f"{name!r} is not an episode chunk's name (itIIII_epEEEEE.npz)")
+        return int(match[1]), int(match[2])
 
     def study_storage(self) -> optuna.storages.BaseStorage:
         """The run's Optuna storage: a journal file, which takes a study in one append where
@@ -124,56 +216,117 @@ class RunDirectory:
         from optuna.storages import JournalStorage
         from optuna.storages.journal import JournalFileBackend
 
-        return JournalStorage(JournalFileBackend(str(self.study)))
+        return JournalStorage(JournalFileBackend(str(self._inside(self.study))))
 
     def log_dir(self) -> Path:
         """A fresh ``logs/session-K`` per launch (SB3's CSV writer truncates existing files)."""
         k = 0
-        while (self.root / "logs" / f"session-{k}").exists():
+        while (self.logs / f"session-{k}").exists():
             k += 1
-        return self.root / "logs" / f"session-{k}"
+        return self._inside(self.logs / f"session-{k}")
 
     # ------------------------------------------------------------------ lock
     @contextmanager
     def lock(self) -> Iterator[None]:
-        """Hold the directory for this process (an advisory ``flock`` on ``.lock``).
+        """Hold the directory for this process (an advisory ``flock`` on ``.lock``, which
+        holds the PID and is removed on release, so a finished run leaves no ``.lock``).
 
         Raises:
             RunLockedError: another live process holds it (its PID is in the message).
         """
         self.root.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.lock_file, os.O_RDWR | os.O_CREAT, 0o666 & ~_umask())
-        try:
+        path = self._inside(self.lock_file)
+        while True:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666 & ~_umask())
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
                 holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
+                os.close(fd)
                 raise RunLockedError(
                     f"{self.root} is in use by another process (PID {holder}); wait for it "
                     "to finish or stop it"
                 ) from None
+            try:  # the file may have been removed by its last holder since we opened it
+                same = os.stat(path).st_ino == os.fstat(fd).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            os.close(fd)
+        try:
             os.ftruncate(fd, 0)
             os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
             yield
         finally:
+            path.unlink(missing_ok=True)  # while still held: no other process uses it yet
             os.close(fd)  # releases the lock
 
     def remove_stray_temps(self) -> list[Path]:
         """Delete temp files left by a kill between a temp write and its rename."""
         stray = [p for p in self.root.rglob(".*.tmp") if p.is_file()]
         for path in stray:
-            path.unlink()
+            self._inside(path).unlink()
         return stray
 
-    # ------------------------------------------------------------------ config, summary
+    # ------------------------------------------------------------------ config, identity
+    def create(self, config: dict[str, Any]) -> None:
+        """Start a run here: a fresh creation id (``identity.json``), then ``config.json``."""
+        created = datetime.now(timezone.utc).isoformat(timespec="seconds")
+        record = {"run_id": uuid.uuid4().hex, "created": created}
+        atomic_write_text(self._inside(self.identity_file), json.dumps(record) + "\n")
+        atomic_write_text(self._inside(self.config), json.dumps(config, indent=2) + "\n")
+        self._identity = None
+
     def write_config(self, config: dict[str, Any]) -> None:
-        atomic_write_text(self.config, json.dumps(config, indent=2) + "\n")
+        atomic_write_text(self._inside(self.config), json.dumps(config, indent=2) + "\n")
+        self._identity = None
 
     def read_config(self) -> dict[str, Any]:
         return self._read_json(self.config)
 
+    def identity(self) -> dict[str, Any] | None:
+        """What ties a checkpoint to this run (:data:`IDENTITY_KEYS`), or ``None`` for a run
+        made before run identities (no ``identity.json``).
+
+        Raises:
+            RunDataError: ``config.json`` or ``identity.json`` is malformed.
+        """
+        if self._identity is None and self.identity_file.exists():
+            config, record = self.read_config(), self._read_json(self.identity_file)
+            if not isinstance(record.get("run_id"), str):
+                raise RunDataError(f"{self.identity_file}: no run_id")
+            self._identity = {
+                "env_id": config.get("env_id"),
+                "method": config.get("method"),
+                "seed": config.get("seed"),
+                "config_sha256": config_sha256(config),
+                "run_id": record["run_id"],
+            }
+        return self._identity
+
+    def _check_identity(self, path: Path, theirs: dict[str, Any] | None) -> None:
+        mine = self.identity()
+        if theirs == mine:
+            return
+        if mine is None or theirs is None:
+            what = "carries no run identity" if theirs is None else "has a run identity"
+            where = "this run has one" if theirs is None else "this run has none"
+            raise RunDataError(
+                f"{path} {what} and {where} ({self.identity_file}): it belongs to another "
+                "run; nothing was changed"
+            )
+        differing = "; ".join(
+            f"{k} {_short(theirs.get(k))} (this run: {_short(mine.get(k))})"
+            for k in IDENTITY_KEYS
+            if theirs.get(k) != mine.get(k)
+        )
+        raise RunDataError(f"{path} belongs to another run: {differing}; nothing was changed")
+
+    # ------------------------------------------------------------------ summary
     def write_summary(self, summary: dict[str, Any]) -> None:
-        atomic_write_text(self.summary, json.dumps(summary, indent=2, default=float) + "\n")
+        text = json.dumps(summary, indent=2, default=float) + "\n"
+        atomic_write_text(self._inside(self.summary), text)
 
     def read_summary(self) -> dict[str, Any] | None:
         """The summary, or ``None`` while the run is unfinished (no file yet)."""
@@ -186,10 +339,9 @@ class RunDirectory:
             return False
         return summary is not None and summary.get("status") == "complete"
 
-    @staticmethod
-    def _read_json(path: Path) -> dict[str, Any]:
+    def _read_json(self, path: Path) -> dict[str, Any]:
         try:
-            value = json.loads(path.read_text())
+            value = json.loads(self._inside(path).read_text())
         except FileNotFoundError:
             raise RunDataError(f"{path}: missing") from None
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
@@ -199,11 +351,23 @@ class RunDirectory:
         return value
 
     # ------------------------------------------------------------------ tables
-    def append_design(self, record: dict[str, Any]) -> None:
-        with self.designs.open("a") as f:
-            f.write(json.dumps(record) + "\n")
+    def _append_line(self, path: Path, line: str) -> None:
+        with self._inside(path).open("a", newline="") as f:
+            f.write(line + "\n")
             f.flush()
             os.fsync(f.fileno())
+
+    def _lines(self, path: Path) -> list[str]:
+        """The file's lines (without their ends); ``[]`` when it does not exist."""
+        if not self._inside(path).exists():
+            return []
+        try:
+            return path.read_text().splitlines()
+        except (OSError, UnicodeDecodeError) as err:
+            raise RunDataError(f"{path}: unreadable ({err})") from None
+
+    def append_design(self, record: dict[str, Any]) -> None:
+        self._append_line(self.designs, json.dumps(record))
 
     def read_designs(self) -> list[dict[str, Any]]:
         """Every design record, checked: one JSON object per line with consecutive
@@ -212,10 +376,11 @@ class RunDirectory:
         Raises:
             RunDataError: naming the file, the line and what is wrong with it.
         """
-        if not self.designs.exists():
-            return []
+        return self._parse_designs(self._lines(self.designs))
+
+    def _parse_designs(self, lines: list[str]) -> list[dict[str, Any]]:
         records = []
-        for n, line in enumerate(self.designs.read_text().splitlines(), start=1):
+        for n, line in enumerate(lines, start=1):
             where = f"{self.designs}:{n}"
             try:
                 record = json.loads(line)
@@ -232,10 +397,7 @@ class RunDirectory:
 
     def append_probe(self, record: dict[str, Any]) -> None:
         """Append one design iteration's probe record (see :func:`read_probe`)."""
-        with self.probe.open("a") as f:
-            f.write(json.dumps(record) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
+        self._append_line(self.probe, json.dumps(record))
 
     def read_probe(self) -> list[dict[str, Any]]:
         """The surrogate probe's records, one per design iteration, in order: each
@@ -245,10 +407,11 @@ class RunDirectory:
         Raises:
             RunDataError: naming the file and line of a malformed record.
         """
-        if not self.probe.exists():
-            return []
+        return self._parse_probe(self._lines(self.probe))
+
+    def _parse_probe(self, lines: list[str]) -> list[dict[str, Any]]:
         records = []
-        for n, line in enumerate(self.probe.read_text().splitlines(), start=1):
+        for n, line in enumerate(lines, start=1):
             try:
                 record = json.loads(line)
             except json.JSONDecodeError as err:
@@ -259,21 +422,20 @@ class RunDirectory:
         return records
 
     def append_episode(self, row: dict[str, Any]) -> None:
-        new = not self.episodes.exists()
+        new = not self._inside(self.episodes).exists()
         with self.episodes.open("a", newline="") as f:
-            writer = csv.writer(f)
+            writer = csv.writer(f, lineterminator="\n")
             if new:
                 writer.writerow(EPISODE_COLUMNS)
             writer.writerow(["" if row.get(c) is None else row[c] for c in EPISODE_COLUMNS])
 
     def read_episodes(self) -> list[dict[str, Any]]:
         """Every training-episode row, typed; ``RunDataError`` for a malformed row."""
-        if not self.episodes.exists():
-            return []
-        with self.episodes.open(newline="") as f:
-            rows = list(csv.DictReader(f))
+        return self._parse_episodes(self._lines(self.episodes))
+
+    def _parse_episodes(self, lines: list[str]) -> list[dict[str, Any]]:
         typed = []
-        for n, row in enumerate(rows, start=2):
+        for n, row in enumerate(csv.DictReader(lines), start=2):
             try:
                 typed.append(
                     {
@@ -289,65 +451,92 @@ class RunDirectory:
                 raise RunDataError(f"{self.episodes}:{n}: malformed row ({err})") from None
         return typed
 
-    def _truncate_lines(self, path: Path, keep: int) -> None:
-        if keep == 0:
-            path.unlink(missing_ok=True)
-        elif path.exists():
-            lines = path.read_text().splitlines(keepends=True)
-            if len(lines) != keep:
-                if len(lines) < keep:
-                    raise RunDataError(f"{path}: {len(lines)} lines, the checkpoint covers {keep}")
-                atomic_write_text(path, "".join(lines[:keep]))
-        else:
+    def _covered_lines(self, path: Path, keep: int) -> list[str]:
+        """The first ``keep`` lines of ``path``, which a checkpoint covers (read only)."""
+        if keep and not self._inside(path).exists():
             raise RunDataError(f"{path}: missing, the checkpoint covers {keep} lines")
+        lines = self._lines(path)
+        if len(lines) < keep:
+            raise RunDataError(f"{path}: {len(lines)} lines, the checkpoint covers {keep}")
+        return lines[:keep]
 
-    def policy_path(self, iteration: int) -> Path:
-        return self.policies / f"iteration-{iteration:03d}.zip"
+    def _truncate_lines(self, path: Path, keep: int) -> None:
+        """Cut ``path`` to its first ``keep`` lines, byte for byte (checked before)."""
+        if keep == 0:
+            self._inside(path).unlink(missing_ok=True)
+            return
+        data = self._inside(path).read_bytes()
+        lines = data.splitlines(keepends=True)
+        if len(lines) > keep:
+            atomic_write_bytes(path, b"".join(lines[:keep]))
+
+    # ------------------------------------------------------------------ policies
+    def save_policy(self, iteration: int, save: Callable[[Path], Any], best: bool) -> str:
+        """Write an iteration's policy with ``save(path)`` (SB3's ``model.save``) through a temp
+        file and a rename, copy it to ``best_individual.zip`` when ``best``; returns its
+        path relative to the run directory (what ``designs.jsonl`` records)."""
+        policy = self._inside(self.policy_path(iteration))
+        policy.parent.mkdir(exist_ok=True)
+        tmp = policy.with_name(f".{policy.name}.tmp")
+        save(tmp)
+        tmp.replace(policy)
+        if best:
+            atomic_write_bytes(self._inside(self.best_policy), policy.read_bytes())
+        return str(policy.relative_to(self.root))
+
+    def restore_best_policy(self, iteration: int) -> None:
+        """Recreate a deleted ``best_individual.zip`` from its iteration's policy."""
+        if not self._inside(self.best_policy).exists():
+            policy = self._inside(self.policy_path(iteration))
+            atomic_write_bytes(self.best_policy, policy.read_bytes())
 
     # ------------------------------------------------------------------ transitions
-    def chunk_path(self, iteration: int, episode: int) -> Path:
-        return self.chunks / f"it{iteration:04d}_ep{episode:05d}.npz"
-
     def save_chunk(self, iteration: int, episode: int, chunk: dict[str, np.ndarray]) -> str:
         """Write one episode's transitions; returns the file's SHA-256."""
         buffer = io.BytesIO()
         np.savez(buffer, **chunk)
         data = buffer.getvalue()
-        atomic_write_bytes(self.chunk_path(iteration, episode), data)
+        atomic_write_bytes(self._inside(self.chunk_path(iteration, episode)), data)
         return _sha256(data)
 
     def remove_stale_chunks(self, manifest: dict[str, str]) -> None:
         """Delete the chunks a checkpoint does not cover (written after it)."""
-        for path in self.chunks.glob("it*_ep*.npz"):
+        for path in self._inside(self.chunks).glob("it*_ep*.npz"):
             if path.name not in manifest:
-                path.unlink()
+                self._inside(path).unlink()
+
+    def _chunk_bytes(self, name: str, digest: str) -> bytes:
+        path = self._inside(self.chunks / name)
+        try:
+            data = path.read_bytes()
+        except FileNotFoundError:
+            raise RunDataError(f"{path}: missing episode chunk; the run cannot resume") from None
+        if _sha256(data) != digest:
+            raise RunDataError(f"{path}: episode chunk fails its SHA-256; cannot resume")
+        return data
 
     def load_chunks(self, manifest: dict[str, str]) -> Iterator[tuple[int, dict[str, np.ndarray]]]:
         """Yield ``(iteration, chunk)`` of every chunk in ``manifest`` (name -> SHA-256), in
         order, each verified against its hash."""
         for name in sorted(manifest):
-            path = self.chunks / name
-            try:
-                data = path.read_bytes()
-            except FileNotFoundError:
-                raise RunDataError(
-                    f"{path}: missing episode chunk; the run cannot resume"
-                ) from None
-            if _sha256(data) != manifest[name]:
-                raise RunDataError(f"{path}: episode chunk fails its SHA-256; cannot resume")
+            data = self._chunk_bytes(name, manifest[name])
             with np.load(io.BytesIO(data)) as npz:
-                yield int(name[2:6]), {k: npz[k] for k in npz.files}
+                yield self.chunk_key(name)[0], {k: npz[k] for k in npz.files}
 
     # ------------------------------------------------------------------ checkpoints
     def save_checkpoint(self, state: dict[str, Any], coverage: dict[str, Any]) -> None:
-        """Write ``state`` and what it ``covers`` (table rows, chunk manifest); keep the
-        previous good checkpoint. The hash file is written before the checkpoint, so a kill
-        between the two leaves a hash with no file (no checkpoint), never an unhashed file."""
+        """Write ``state``, what it ``covers`` (table rows, chunk manifest) and the run's
+        identity; keep the previous good checkpoint. The hash file is written before the
+        checkpoint, so a kill between the two leaves a hash with no file (no checkpoint),
+        never an unhashed file."""
         import torch as th  # here, so that reading tables (the leaderboard) needs no torch
 
         buffer = io.BytesIO()
-        th.save({"state": state, "coverage": coverage}, buffer)
+        th.save({"state": state, "coverage": coverage, "identity": self.identity()}, buffer)
         data = buffer.getvalue()
+        for path in (self.checkpoint, self.previous_checkpoint):
+            for suffix in ("", ".sha256"):
+                self._inside(Path(f"{path}{suffix}"))
         if self._verified_bytes(self.checkpoint) is not None:
             # Two renames, not one: a kill between them is repaired by _finish_rotation.
             for suffix in ("", ".sha256"):
@@ -355,65 +544,103 @@ class RunDirectory:
         atomic_write_text(Path(f"{self.checkpoint}.sha256"), _sha256(data) + "\n")
         atomic_write_bytes(self.checkpoint, data)
 
-    def _finish_rotation(self) -> None:
-        """Complete a rotation that a kill cut between its two renames: ``state.pt`` already
-        moved to ``state.prev.pt``, its hash file still ``state.pt.sha256``. Then the previous
-        checkpoint is the newest, and its hash moves beside it."""
+    def _cut_rotation(self) -> bool:
+        """Whether a kill cut a rotation between its two renames: ``state.pt`` already moved
+        to ``state.prev.pt``, its hash file still ``state.pt.sha256``."""
         digest = Path(f"{self.checkpoint}.sha256")
         if self.checkpoint.exists() or not digest.exists() or not self.previous_checkpoint.exists():
-            return
-        data = self.previous_checkpoint.read_bytes()
-        if _sha256(data) == digest.read_text().strip():
-            os.replace(digest, f"{self.previous_checkpoint}.sha256")
+            return False
+        return _sha256(self.previous_checkpoint.read_bytes()) == digest.read_text().strip()
 
-    @staticmethod
-    def _verified_bytes(path: Path) -> bytes | None:
+    def _finish_rotation(self) -> None:
+        """Complete a cut rotation (see :meth:`_cut_rotation`): the previous checkpoint is the
+        newest, and its hash moves beside it."""
+        if self._cut_rotation():
+            os.replace(f"{self.checkpoint}.sha256", f"{self.previous_checkpoint}.sha256")
+
+    def _verified_bytes(self, path: Path, digest_path: Path | None = None) -> bytes | None:
         try:
-            data = path.read_bytes()
-            digest = Path(f"{path}.sha256").read_text().strip()
+            data = self._inside(path).read_bytes()
+            digest = self._inside(digest_path or Path(f"{path}.sha256")).read_text().strip()
         except OSError:
             return None
         return data if _sha256(data) == digest else None
 
     def load_checkpoint(self) -> tuple[dict[str, Any], dict[str, Any], str | None] | None:
         """``(state, coverage, warning)`` of the newest checkpoint that verifies, or ``None``
-        when there is none yet. ``warning`` says when the previous one had to be used.
+        when there is none yet. ``warning`` says when the previous one had to be used. Reads
+        only: a rotation cut by a kill is completed by :meth:`restore`.
 
         Raises:
-            RunDataError: checkpoints exist but none verifies and loads.
+            RunDataError: checkpoints exist but none verifies and loads, or the one that does
+                belongs to another run (its identity differs from :meth:`identity`).
         """
         import torch as th
 
-        self._finish_rotation()
+        cut = self._cut_rotation()
         candidates = [p for p in (self.checkpoint, self.previous_checkpoint) if p.exists()]
         if not candidates:
             return None
         problems = []
         for path in candidates:
-            data = self._verified_bytes(path)
+            digest = Path(f"{self.checkpoint}.sha256") if cut else None
+            data = self._verified_bytes(path, digest)
             if data is None:
                 problems.append(f"{path.name} fails its SHA-256 check")
                 continue
             try:
                 loaded = th.load(io.BytesIO(data), weights_only=True)
+                state, coverage = loaded["state"], loaded["coverage"]
             except Exception as err:  # noqa: BLE001 - any unreadable checkpoint falls back
                 problems.append(f"{path.name} does not load ({type(err).__name__})")
                 continue
+            self._check_identity(path, loaded.get("identity"))
             warning = f"{'; '.join(problems)}: resuming from {path.name}" if problems else None
-            return loaded["state"], loaded["coverage"], warning
+            return state, coverage, warning
         raise RunDataError(f"{self.root}: no usable checkpoint ({'; '.join(problems)})")
 
-    def restore_tables(self, coverage: dict[str, Any]) -> None:
-        """Truncate ``designs.jsonl``, ``probe.jsonl`` (a record per design row) and
-        ``episodes.csv`` to what a checkpoint covers."""
+    def verify_coverage(self, coverage: dict[str, Any]) -> None:
+        """Check, reading only, everything :meth:`restore` and a resumed run rely on: the
+        covered lines of the tables parse, every covered chunk is there with its SHA-256, and
+        every covered design row's policy file exists (it cannot be recreated).
+
+        Raises:
+            RunDataError: naming the first file that fails.
+        """
+        rows = coverage["design_rows"]
+        designs = self._parse_designs(self._covered_lines(self.designs, rows))
+        if self.probe.exists():
+            self._parse_probe(self._covered_lines(self.probe, rows))
+        episode_rows = coverage["episode_rows"]
+        self._parse_episodes(
+            self._covered_lines(self.episodes, episode_rows + 1 if episode_rows else 0)
+        )
+        for n, record in enumerate(designs, start=1):
+            policy = self.policy_path(record["iteration"])
+            if not self._inside(policy).is_file():
+                raise RunDataError(
+                    f"{policy}: missing (the policy of {self.designs.name} line {n}); it "
+                    "cannot be recreated: restore it, or start the run again in another folder"
+                )
+        for name in sorted(coverage["chunks"]):
+            self._chunk_bytes(name, coverage["chunks"][name])
+
+    def restore(self, coverage: dict[str, Any]) -> None:
+        """Bring the directory back to what a verified checkpoint covers: finish a cut
+        rotation, delete stray temp files, truncate ``designs.jsonl``, ``probe.jsonl`` (a
+        record per design row) and ``episodes.csv``, and delete uncovered chunks."""
+        self._finish_rotation()
+        self.remove_stray_temps()
         self._truncate_lines(self.designs, coverage["design_rows"])
         if self.probe.exists():
             self._truncate_lines(self.probe, coverage["design_rows"])
         episode_rows = coverage["episode_rows"]
         self._truncate_lines(self.episodes, episode_rows + 1 if episode_rows else 0)
+        self.remove_stale_chunks(coverage["chunks"])
 
     def start_over(self) -> None:
         """Forget every result of a run that has no checkpoint yet (its config stays)."""
+        self.remove_stray_temps()
         for path in (
             self.designs,
             self.probe,
@@ -422,9 +649,15 @@ class RunDirectory:
             self.best_policy,
             self.summary,
         ):
-            path.unlink(missing_ok=True)
+            self._inside(path).unlink(missing_ok=True)
         for folder in (self.root / "checkpoints", self.policies):
-            shutil.rmtree(folder, ignore_errors=True)
+            if self._inside(folder).exists():
+                shutil.rmtree(folder)
+
+
+def _short(value: Any) -> str:
+    """An identity value for a message: hashes and ids cut to 12 characters."""
+    return repr(value[:12] + "...") if isinstance(value, str) and len(value) > 16 else repr(value)
 
 
 def finite(value: Any) -> bool:

@@ -85,3 +85,38 @@ def test_the_private_sb3_counter_the_trainer_restores_still_counts_updates():
     before = model._n_updates
     model.train(gradient_steps=3, batch_size=8)
     assert model._n_updates == before + 3
+
+
+RUN_FILE_NAMES = re.compile(
+    r"config\.json|identity\.json|designs\.jsonl|episodes\.csv|optuna\.journal|summary\.json"
+    r"|state\.pt|\.sha256|bench\.log|probe\.jsonl|best_individual\.zip|^best_design(\.|$)"
+    r"|eval_return\.png|beta\.png|\.lock|\.npz|\.zip|\.tmp|checkpoints|policies|session-"
+)
+
+
+def test_the_run_directory_alone_names_its_files():
+    """No string literal outside rundir.py that is a run directory's file name or part of one
+    (docstrings and sentences may mention them: a literal with whitespace is prose)."""
+    offenders = []
+    for package in ("c2bench", "c2algos"):
+        for path in (ROOT / package).rglob("*.py"):
+            if path.name == "rundir.py":
+                continue
+            tree = ast.parse(path.read_text())
+            docs = {
+                id(node.body[0].value)
+                for node in ast.walk(tree)
+                if isinstance(node, ast.Module | ast.ClassDef | ast.FunctionDef)
+                and node.body
+                and isinstance(node.body[0], ast.Expr)
+            }
+            offenders += [
+                f"{path.relative_to(ROOT)}:{node.lineno}: {node.value!r}"
+                for node in ast.walk(tree)
+                if isinstance(node, ast.Constant)
+                and isinstance(node.value, str)
+                and id(node) not in docs
+                and not re.search(r"\s", node.value)
+                and RUN_FILE_NAMES.search(node.value)
+            ]
+    assert not offenders

@@ -43,12 +43,12 @@ from pathlib import Path
 from typing import IO, Literal
 
 from c2bench.leaderboard.experiment import EXPERIMENT_JSON, Experiment, RunSpec, plan_runs
-from c2bench.rundir import RunDataError, RunDirectory, atomic_write_text
+from c2bench.rundir import BENCH_LOG, RunDataError, RunDirectory, atomic_write_text
 
 RunStatus = Literal["complete", "partial", "missing"]
 LAUNCHERS = ("local", "ray")
 ORDERS = ("plan", "seed")  # the order runs start in (see run_experiment)
-LOG_NAME = "bench.log"
+LOG_NAME = BENCH_LOG  # each run's log (the run directory's name for it)
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 EXIT_INTERRUPTED = 130  # c2 run's status after an interrupt and a checkpoint
 EXIT_LOCKED = 3  # c2 run's status when another process holds the run directory
@@ -91,7 +91,7 @@ class RunResult:
 
     @property
     def log_path(self) -> Path:
-        return self.spec.run_dir / LOG_NAME
+        return RunDirectory(self.spec.run_dir).bench_log
 
     def verdict(self) -> str:
         if self.ok:
@@ -125,7 +125,7 @@ def _launch(spec: RunSpec, base_command: Sequence[str] | None) -> _Process:
     cmd = spec.command(
         list(base_command or default_base_command()), RunDirectory(spec.run_dir).exists()
     )
-    log = open(spec.run_dir / LOG_NAME, "a")  # noqa: SIM115 - closed by _Process.finish
+    log = open(RunDirectory(spec.run_dir).bench_log, "a")  # noqa: SIM115 - closed by finish()
     stamp = datetime.now(timezone.utc).isoformat(timespec="seconds")
     log.write(f"\n=== {stamp} {subprocess.list2cmdline(cmd)}\n")
     log.flush()
