@@ -47,5 +47,8 @@ autodoc_default_options = {"members": True, "show-inheritance": True}
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
 
+# Keep "--flag" as typed: no en dashes from "--" (quotes and ellipses are still curled).
+smartquotes_action = "qe"
+
 html_theme = "furo"
 html_title = "C2 co-design suite"

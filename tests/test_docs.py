@@ -5,6 +5,8 @@ CI also builds the site with warnings as errors.)"""
 
 from __future__ import annotations
 
+import ast
+import re
 import sys
 from pathlib import Path
 
@@ -132,3 +134,118 @@ def test_results_pages_mirror_every_committed_leaderboard(tmp_path, monkeypatch)
         assert page.read_text().splitlines()[0].startswith("# Leaderboard")
         for plot in (c2docs.RESULTS / name / "plots").glob("*.png"):
             assert (page.parent / "plots" / plot.name).read_bytes() == plot.read_bytes()
+
+
+FIDELITY = DOCS / "fidelity.md"
+# A checked cell's settings: `key = value`, `TD3BC.key = value` or `ENV-ID.key = value`.
+SETTING = re.compile(r"`([A-Za-z][\w.-]*) = ([^`]+)`")
+
+
+def _table(text: str, header_start: str) -> tuple[list[str], list[list[str]]]:
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith(header_start))
+    header = [cell.strip() for cell in lines[start].strip("|").split(" | ")]
+    rows = []
+    for line in lines[start + 2 :]:
+        if not line.startswith("|"):
+            break
+        rows.append([cell.strip() for cell in line.strip().strip("|").split(" | ")])
+    return header, rows
+
+
+def _setting_value(name: str, settings: dict) -> object:
+    """What the code says for a setting the fidelity page names (a RunConfig key under
+    ``settings``, a c2algos class's constructor default, or an env's)."""
+    import inspect
+
+    import c2algos
+
+    if "." not in name:
+        assert name in settings, f"fidelity page names {name!r}, which is no RunConfig key"
+        return settings[name]
+    owner, key = name.rsplit(".", 1)
+    if owner in gym.registry:
+        env = gym.make(owner)
+        try:
+            if key == "morph_space":
+                low, high = env.unwrapped.morph_space.low, env.unwrapped.morph_space.high
+                assert len(set(low)) == 1 and len(set(high)) == 1, f"{owner}: bounds differ"
+                return [float(low[0]), float(high[0])]
+            cls = type(env.unwrapped)
+        finally:
+            env.close()
+    else:
+        cls = getattr(c2algos, owner)
+    # The first class in the MRO whose constructor names the argument (others pass **kwargs on).
+    for base in cls.__mro__:
+        parameters = inspect.signature(base.__init__).parameters
+        if key in parameters:
+            return parameters[key].default
+    raise AssertionError(f"{owner} has no argument {key!r}")
+
+
+def fidelity_settings(text: str) -> dict[str, list[tuple[str, str, object]]]:
+    """Column -> (row, name, stated value) of every checked setting of the page's table."""
+    header, rows = _table(text, "| Setting |")
+    checked = {"This project (default)": None, "`c2_official`": "c2_official"}
+    found: dict[str, list[tuple[str, str, object]]] = {column: [] for column in checked}
+    for row in rows:
+        assert len(row) == len(header), f"row {row[0]!r} has {len(row)} cells, not {len(header)}"
+        for column in checked:
+            for name, value in SETTING.findall(row[header.index(column)]):
+                found[column].append((row[0], name, ast.literal_eval(value)))
+    return found
+
+
+def _method_settings(method: str | None) -> dict:
+    from c2algos.codesign import METHODS, RunConfig
+
+    settings = RunConfig().to_dict()
+    if method is not None:
+        settings.update(getattr(METHODS[method], "settings", None) or {})
+    return settings
+
+
+def test_fidelity_page_states_the_codes_defaults():
+    found = fidelity_settings(FIDELITY.read_text())
+    methods = {"This project (default)": None, "`c2_official`": "c2_official"}
+    names = set()
+    for column, settings in found.items():
+        values = _method_settings(methods[column])
+        for row, name, stated in settings:
+            actual = _setting_value(name, values)
+            assert actual == stated, (
+                f"{row!r}, {column}: the page says {name} = {stated!r}, the code {actual!r}"
+            )
+            names.add(name)
+    # The settings issue 29 is about are on the page.
+    for name in (
+        "beta_rule",
+        "q_normaliser",
+        "policy_delay",
+        "clear_ind_buffer",
+        "grad_clamp",
+        "alternate_random_designs",
+        "C2HalfCheetah-v0.mass_model",
+        "C2HalfCheetah-v0.morph_space",
+    ):
+        assert name in names, name
+
+
+def test_fidelity_check_catches_a_wrong_default():
+    text = FIDELITY.read_text().replace("`policy_delay = 1`", "`policy_delay = 3`", 1)
+    found = fidelity_settings(text)
+    wrong = [s for s in found["This project (default)"] if s[1] == "policy_delay"]
+    assert wrong and wrong[0][2] == 3 != _setting_value("policy_delay", _method_settings(None))
+    with pytest.raises(AssertionError, match="no RunConfig key"):
+        _setting_value("no_such_key", _method_settings(None))
+
+
+def test_fidelity_rules_named_on_the_page_are_registered():
+    from c2algos import BETA_RULES
+
+    for _, name, value in sum(fidelity_settings(FIDELITY.read_text()).values(), []):
+        if name == "beta_rule":
+            assert value in BETA_RULES
+    for rule in re.findall(r'beta_rule = "(\w+)"', FIDELITY.read_text()):
+        assert rule in BETA_RULES, rule

@@ -238,15 +238,21 @@ def envs_index(env_ids: tuple[str, ...]) -> str:
 
 
 def config_table() -> str:
-    """Every RunConfig field: name, default, allowed values and its one-line doc."""
+    """Every RunConfig field: name, default, allowed values, its one-line doc and, for a key
+added after runs were saved, what those runs did (``RunConfig.from_saved``)."""
     from c2algos.codesign.config import RunConfig, _allowed
 
-    lines = ["| Key | Default | Allowed | Meaning |", "|---|---|---|---|"]
+    lines = [
+        "| Key | Default | Allowed | Meaning | A saved config without the key ran with |",
+        "|---|---|---|---|---|",
+    ]
     for f in dataclasses.fields(RunConfig):
         default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
         allowed = _allowed(f).removeprefix("; ")
         doc = f.metadata["doc"].replace("|", "\\|")
-        lines.append(f"| `{f.name}` | `{default!r}` | {allowed} | {doc} |")
+        legacy = f.metadata.get("legacy", dataclasses.MISSING)
+        legacy = "" if legacy is dataclasses.MISSING else f"`{legacy!r}`"
+        lines.append(f"| `{f.name}` | `{default!r}` | {allowed} | {doc} | {legacy} |")
     return "\n".join(lines) + "\n"
 
 
