@@ -249,3 +249,22 @@ def test_fidelity_rules_named_on_the_page_are_registered():
             assert value in BETA_RULES
     for rule in re.findall(r'beta_rule = "(\w+)"', FIDELITY.read_text()):
         assert rule in BETA_RULES, rule
+
+
+@pytest.mark.parametrize("env_id", c2envs.ENV_IDS)
+def test_env_page_snippets_run(env_id):
+    """The ``python`` blocks of an env's page (from its class docstring) run. They name two
+    designs ``m1`` and ``m2`` without defining them: here the default and the upper bound."""
+    blocks = re.findall(r"```python\n(.*?)```", c2docs.env_page(env_id), re.DOTALL)
+    env = gym.make(env_id)
+    m1, m2 = env.unwrapped.default_morph, env.unwrapped.morph_space.high
+    env.close()
+    for index, block in enumerate(blocks):
+        namespace = {"gymnasium": gym, "m1": m1, "m2": m2}
+        exec(compile(block, f"{env_id} page, python block {index}", "exec"), namespace)
+        # A vector env in the example holds the two designs, one per sub-env.
+        if "envs" in namespace and "obs" in namespace:
+            width = len(m1)
+            assert np.allclose(namespace["obs"][0, -width:], m1)
+            assert np.allclose(namespace["obs"][1, -width:], m2)
+            namespace["envs"].close()
