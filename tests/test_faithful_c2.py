@@ -41,7 +41,7 @@ def test_grad_clamp_bounds_every_gradient_element():
         loss = 1e3 * model.critic.q1_forward(obs, model.actor(obs)).pow(2).mean()
         loss.backward()
     params = [*clamped.actor.parameters(), *clamped.critic.parameters()]
-    assert max(p.grad.abs().max().item() for p in params if p.grad is not None) <= 1e-3
+    assert max(p.grad.abs().max().item() for p in params if p.grad is not None) <= np.float32(1e-3)
     free_params = [*free.actor.parameters(), *free.critic.parameters()]
     assert max(p.grad.abs().max().item() for p in free_params if p.grad is not None) > 1e-2
     with pytest.raises(ValueError, match="grad_clamp must be > 0 or None, got 0"):

@@ -2,6 +2,7 @@
 
 Public API: :class:`RunConfig` (every hyperparameter, with the paper's defaults),
 :data:`METHODS` / :func:`register_method` / :class:`MethodSpec` (method registry),
+:data:`SEARCHES` / :func:`register_search` / :class:`SearchSpec` (design searches),
 :class:`ConcurrentTrainer` (the two networks and their buffers), :class:`QSurrogate` (Eq. 10),
 :func:`optuna_search` / :func:`pso_search` (design search) and :class:`CoDesign` (the loop,
 reporting to a :class:`CoDesignCallback`). Nothing here reads or writes run directories: the
@@ -18,13 +19,22 @@ from c2algos.codesign.loop import (
     make_env,
 )
 from c2algos.codesign.methods import LEARNERS, METHODS, MethodSpec, get_method, register_method
-from c2algos.codesign.search import SearchResult, optuna_search, pso_search
+from c2algos.codesign.search import (
+    SEARCHES,
+    SearchRequest,
+    SearchResult,
+    SearchSpec,
+    optuna_search,
+    pso_search,
+    register_search,
+)
 from c2algos.codesign.surrogate import QSurrogate
 from c2algos.codesign.trainer import ConcurrentTrainer
 
 __all__ = [
     "LEARNERS",
     "METHODS",
+    "SEARCHES",
     "CoDesign",
     "CoDesignCallback",
     "ConcurrentTrainer",
@@ -32,7 +42,9 @@ __all__ = [
     "Progress",
     "QSurrogate",
     "RunConfig",
+    "SearchRequest",
     "SearchResult",
+    "SearchSpec",
     "check_config",
     "derive_seed",
     "get_method",
@@ -40,4 +52,5 @@ __all__ = [
     "optuna_search",
     "pso_search",
     "register_method",
+    "register_search",
 ]

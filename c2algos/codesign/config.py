@@ -1,15 +1,18 @@
 """The co-design run's configuration: one dataclass, one field per hyperparameter.
 
 Every field carries its default (the paper's value: its appendix table, Algorithm 1 and the
-reference code's schedule), its allowed range or choices and a one-line doc, in the style of
+reference code's schedule; where an algorithm of c2algos has the same setting, its own
+constructor's default, read with :func:`default_of`, so each default has one source), its allowed range or choices and a one-line doc, in the style of
 CleanRL's ``Args``. Validation, ``c2 run --help`` and the profiles (which list only what
 differs from these defaults) all read this one field list, so a new hyperparameter is one
 ``hp(...)`` line here::
 
     exploration_noise: float = hp(0.1, "std of the Gaussian exploration noise", low=0.0)
 
-Registries that name things (methods, samplers, beta rules) are read at validation time, so a
-method registered by a user is valid as soon as it is registered.
+Registries that name things (samplers, beta rules, ...) are read at validation time, so a
+sampler registered by a user is valid as soon as it is registered; the method name is checked by
+``get_method`` (the method registry builds its learners from this config and is not imported
+here).
 
 A field added after runs were saved whose default is not what those runs did carries a
 ``legacy`` value: :meth:`RunConfig.from_saved` reads a saved config that lacks the key with it,
@@ -19,15 +22,23 @@ so an old ``config.json`` still says what ran.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-if TYPE_CHECKING:
-    from c2algos.beta import BetaController
+from c2algos.adaptive_bc import AdaptiveBCTD3
+from c2algos.beta import BetaController
+from c2algos.codesign.search import optuna_search, pso_search
+from c2algos.td3bc import TD3BC
 
 _MISSING = dataclasses.MISSING
+
+
+def default_of(owner: Callable[..., Any], name: str) -> Any:
+    """The default of parameter ``name`` in ``owner``'s signature (a class or a function)."""
+    return inspect.signature(owner).parameters[name].default
 
 
 def hp(
@@ -76,12 +87,6 @@ def _copy(value: Any) -> Any:
     return value
 
 
-def _methods() -> Sequence[str]:
-    from c2algos.codesign.methods import METHODS
-
-    return sorted(METHODS)
-
-
 def _samplers() -> Sequence[str]:
     from c2algos.codesign.search import SAMPLERS
 
@@ -118,7 +123,9 @@ class RunConfig:
 
     # --- identity
     env_id: str = hp("", "Gymnasium id of an env following the c2envs design contract")
-    method: str = hp("c2", "co-design method (c2algos.codesign.METHODS)", choices=_methods)
+    # Checked against the registry by get_method (resolve_config, CoDesign): the registry's
+    # module builds its learners from this config, so this module does not import it.
+    method: str = hp("c2", "co-design method (a key of c2algos.codesign.METHODS)")
     seed: int = hp(0, "seed of every random draw of the run", low=0)
     profile: str = hp("paper", "name of the profile the values came from")
     description: str = hp("", "free text shown in reports")
@@ -185,28 +192,34 @@ class RunConfig:
         True, "empty D_ind at each new design (Algorithm 1; the official code never does)"
     )
     # --- behaviour cloning (Eqs. 9, 12, 13)
-    alpha: float = hp(0.4, "BC weight of the population's TD3+BC (Eq. 9)", low=0.0)
+    alpha: float = hp(
+        default_of(TD3BC, "alpha"), "BC weight of the population's TD3+BC (Eq. 9)", low=0.0
+    )
     beta_rule: str = hp(
-        "derived",
+        default_of(BetaController, "rule"),
         "update rule of the adaptive BC weight (c2algos.beta; 'paper': Eq. 13 as written)",
         choices=_beta_rules,
     )
     q_normaliser: str = hp(
-        "data",
+        default_of(AdaptiveBCTD3, "q_normaliser"),
         "mean|Q| of the individual's actor loss (Eq. 12): 'data' over the batch's actions, "
         "'policy' over pi(s) (the population always uses 'policy', as TD3+BC)",
         choices=_q_normalisers,
         legacy="policy",
     )
-    beta_init: float = hp(0.4, "BC weight of the individual at the start of a design", low=0.0)
+    beta_init: float = hp(
+        default_of(BetaController, "beta_init"),
+        "BC weight of the individual at the start of a design",
+        low=0.0,
+    )
     beta_kp: float = hp(
         None, "proportional gain (None: the rule's; Eq. 13: 3e-5)", low=0.0, kind=float
     )
     beta_kd: float = hp(
         None, "derivative gain (None: the rule's; Eq. 13: 8e-5)", low=0.0, kind=float
     )
-    beta_min: float = hp(0.0, "lower clip of beta", low=0.0)
-    beta_max: float = hp(1.0, "upper clip of beta", low=0.0)
+    beta_min: float = hp(default_of(BetaController, "beta_min"), "lower clip of beta", low=0.0)
+    beta_max: float = hp(default_of(BetaController, "beta_max"), "upper clip of beta", low=0.0)
     beta_target_return: float = hp(
         5000.0,
         "R_target of Eq. 13 (rules 'paper', 'zhao', 'official'), in return units",
@@ -216,13 +229,19 @@ class RunConfig:
     search_sampler: str = hp("gp-ucb", "sampler of the 'bo' search", choices=_samplers)
     search_random_steps: int = hp(30, "random exploration steps per design search", low=1)
     search_bo_steps: int = hp(30, "guided (BO) steps per design search", low=0)
-    ucb_kappa: float = hp(2.576, "kappa of GP-UCB (mean + kappa std)", low=0.0)
+    ucb_kappa: float = hp(
+        default_of(optuna_search, "kappa"), "kappa of GP-UCB (mean + kappa std)", low=0.0
+    )
     surrogate_states: int = hp(32, "initial states from D_init per surrogate score", low=1)
-    pso_particles: int = hp(700, "PSO swarm size (Coadapt)", low=1)
-    pso_iterations: int = hp(250, "PSO iterations (Coadapt)", low=1)
-    pso_c1: float = hp(0.5, "PSO cognitive weight", low=0.0)
-    pso_c2: float = hp(0.3, "PSO social weight", low=0.0)
-    pso_w: float = hp(0.9, "PSO inertia", low=0.0)
+    pso_particles: int = hp(
+        default_of(pso_search, "n_particles"), "PSO swarm size (Coadapt)", low=1
+    )
+    pso_iterations: int = hp(
+        default_of(pso_search, "iterations"), "PSO iterations (Coadapt)", low=1
+    )
+    pso_c1: float = hp(default_of(pso_search, "c1"), "PSO cognitive weight", low=0.0)
+    pso_c2: float = hp(default_of(pso_search, "c2"), "PSO social weight", low=0.0)
+    pso_w: float = hp(default_of(pso_search, "w"), "PSO inertia", low=0.0)
     # --- evaluation
     eval_episodes: int = hp(5, "deterministic evaluation episodes per design", low=1)
     eval_population: bool = hp(
@@ -244,8 +263,6 @@ class RunConfig:
         Args:
             rule: a method's own rule in place of ``beta_rule`` (e.g. ``"fixed"``).
         """
-        from c2algos.beta import BetaController
-
         return BetaController(
             kp=self.beta_kp,
             kd=self.beta_kd,

@@ -2,9 +2,10 @@
 
 Design iteration ``i``:
 
-1. choose the design: the i-th initial design; then, per the method, the argmax of the
-   Q-surrogate found by a fresh Optuna study or PSO, the next design of a fixed sequence, or a
-   uniformly random design (``alternate_random_designs``: every other later iteration);
+1. choose the design: the i-th initial design; then the method's search of
+   :data:`~c2algos.codesign.search.SEARCHES` proposes one (the argmax of the Q-surrogate found
+   by a fresh Optuna study or PSO, the next design of a fixed sequence, or a uniformly random
+   design; ``alternate_random_designs``: a random one every other later iteration);
 2. start it: empty D_ind, initialise the individual from the population;
 3. train: per episode collect (the first ``pop_warmup_episodes`` with the population policy),
    store, update beta, update both networks;
@@ -34,7 +35,7 @@ import torch as th
 from c2algos.codesign.config import RunConfig
 from c2algos.codesign.methods import get_method
 from c2algos.codesign.probe import SurrogateProbe, probe_designs
-from c2algos.codesign.search import optuna_search, pso_search
+from c2algos.codesign.search import SEARCHES, SearchRequest, SearchSpec
 from c2algos.codesign.trainer import Chunk, ConcurrentTrainer
 
 CONTRACT = ("morph_names", "morph_space", "default_morph", "set_morph", "validate_morph")
@@ -273,16 +274,16 @@ class CoDesign:
         return self.progress.iteration >= self.config.design_iterations
 
     # ------------------------------------------------------------------ design choice
-    def _source(self, iteration: int) -> str:
+    def _search_of(self, iteration: int) -> SearchSpec | None:
+        """The search that proposes the design of ``iteration`` (None: an initial design)."""
         cfg = self.config
         if iteration < cfg.n_initial_designs:
-            return "initial"
-        later = iteration - cfg.n_initial_designs
+            return None
         if self.follows_sequence:
-            return "sequence"
-        if self.method.search == "random" or (cfg.alternate_random_designs and later % 2 == 1):
-            return "random"
-        return "optimized"
+            return SEARCHES["sequence"]
+        if cfg.alternate_random_designs and (iteration - cfg.n_initial_designs) % 2 == 1:
+            return SEARCHES["random"]
+        return SEARCHES[self.method.search]
 
     def _initial_design(self, iteration: int, rng: np.random.Generator) -> np.ndarray:
         """The listed initial design; without a list the default, then uniform draws."""
@@ -297,64 +298,42 @@ class CoDesign:
         cfg = self.config
         rng = np.random.default_rng(derive_seed(cfg.seed, iteration, 1))
         start = time.perf_counter()
-        self.progress.study_save_s = 0.0
         surrogate = None
         if len(self.trainer.d_init):
             surrogate = self.trainer.surrogate(cfg.surrogate_states, rng)
-        source = self._source(iteration)
-        if source == "optimized" and surrogate is None:
-            source = "random"
-        if source == "initial":
-            morph = self._initial_design(iteration, rng)
-        elif source == "sequence":
-            morph = self.design_sequence[iteration - cfg.n_initial_designs]
-        elif source == "random":
-            morph = rng.uniform(self.space.low, self.space.high)
+        search = self._search_of(iteration)
+        if search is not None and search.needs_surrogate and surrogate is None:
+            search = SEARCHES["random"]  # nothing to score designs with yet
+        request = SearchRequest(
+            config=cfg,
+            iteration=iteration,
+            low=self.space.low,
+            high=self.space.high,
+            names=self.names,
+            rng=rng,
+            seed=derive_seed(cfg.seed, iteration, 2),
+            surrogate=surrogate,
+            sequence=self.design_sequence,
+            storage=self.study_storage,
+            study_name=f"{self.study_prefix}iteration-{iteration:03d}",
+            sampler=self.sampler,
+            user_attrs={
+                "env_id": cfg.env_id,
+                "method": cfg.method,
+                "seed": cfg.seed,
+                "iteration": iteration,
+                "objective": "Q-surrogate of the population network (Eq. 10)",
+            },
+        )
+        if search is None:
+            source, morph = "initial", self._initial_design(iteration, rng)
         else:
-            morph = self._search(surrogate, iteration)
+            source, morph = search.source, search.propose(request)
         morph = self.env.unwrapped.validate_morph(np.clip(morph, self.space.low, self.space.high))
         predicted = None if surrogate is None else float(surrogate(morph[None])[0])
         self.progress.search_s = time.perf_counter() - start
+        self.progress.study_save_s = request.timing_s.get("save", 0.0)
         return {"morph": morph.tolist(), "source": source, "surrogate": predicted}
-
-    def _search(self, surrogate, iteration: int) -> np.ndarray:
-        cfg = self.config
-        seed = derive_seed(cfg.seed, iteration, 2)
-        if self.method.search == "pso":
-            result = pso_search(
-                surrogate,
-                self.space.low,
-                self.space.high,
-                seed=seed,
-                n_particles=cfg.pso_particles,
-                iterations=cfg.pso_iterations,
-                c1=cfg.pso_c1,
-                c2=cfg.pso_c2,
-                w=cfg.pso_w,
-            )
-        else:
-            result = optuna_search(
-                surrogate,
-                self.names,
-                self.space.low,
-                self.space.high,
-                sampler=self.sampler,
-                seed=seed,
-                n_random=cfg.search_random_steps,
-                n_guided=cfg.search_bo_steps,
-                storage=self.study_storage,
-                study_name=f"{self.study_prefix}iteration-{iteration:03d}",
-                kappa=cfg.ucb_kappa,
-                user_attrs={
-                    "env_id": cfg.env_id,
-                    "method": cfg.method,
-                    "seed": cfg.seed,
-                    "iteration": iteration,
-                    "objective": "Q-surrogate of the population network (Eq. 10)",
-                },
-            )
-            self.progress.study_save_s = result.timing_s["save"]
-        return result.best_design
 
     # ------------------------------------------------------------------ the loop
     def run(self, callback: CoDesignCallback) -> bool:

@@ -4,7 +4,8 @@ A method is a :class:`MethodSpec`: an individual learner (online, on D_ind), a p
 learner (offline, on D_pop; ``None`` for a single network trained on D_pop), whether the
 individual starts each design from the population's weights, and a design search. Learners are
 named entries of :data:`LEARNERS` (a builder ``(env, config, device) -> SB3 model``) and searches
-named entries of :data:`SEARCHES`, so a new method is one :func:`register_method` call::
+named entries of :data:`~c2algos.codesign.search.SEARCHES`, so a new method is one
+:func:`register_method` call::
 
     from c2algos.codesign import MethodSpec, register_method
     register_method(MethodSpec("c2_tpe", "C2 with TPE", individual="adaptive_bc",
@@ -60,6 +61,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from c2algos.adaptive_bc import AdaptiveBCTD3
 from c2algos.bcq import BCQ
 from c2algos.codesign.config import RunConfig, field_names
+from c2algos.codesign.search import SEARCHES
 from c2algos.sac import SAC
 from c2algos.td3 import TD3
 from c2algos.td3bc import TD3BC
@@ -143,8 +145,6 @@ LEARNERS: dict[str, LearnerBuilder] = {
     "bcq": _bcq,
 }
 
-SEARCHES = ("bo", "pso", "random", "sequence")
-
 
 @dataclass(frozen=True)
 class MethodSpec:
@@ -168,7 +168,7 @@ class MethodSpec:
         if self.population is None and self.copy_population:
             raise ValueError("a single-network method (population=None) cannot copy the population")
         if self.search not in SEARCHES:
-            raise ValueError(f"search = {self.search!r} must be one of {SEARCHES}")
+            raise ValueError(f"search = {self.search!r} must be one of {sorted(SEARCHES)}")
         unknown = sorted(set(self.settings) - set(field_names()))
         if unknown:
             raise ValueError(f"settings {unknown} are no config keys; known: {field_names()}")
@@ -188,7 +188,7 @@ def register_method(spec: MethodSpec, *, overwrite: bool = False) -> MethodSpec:
 
 def get_method(name: str) -> MethodSpec:
     if name not in METHODS:
-        raise ValueError(f"unknown method {name!r}; choose one of {sorted(METHODS)}")
+        raise ValueError(f"method = {name!r} must be one of {sorted(METHODS)}")
     return METHODS[name]
 
 

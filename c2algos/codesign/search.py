@@ -1,7 +1,13 @@
 """Design search over an env's ``morph_space``: Optuna ask/tell studies and global-best PSO.
 
 Both maximise a *batched* objective ``f(designs[K, d]) -> scores[K]`` (the Q-surrogate scores
-many candidates in one forward pass). Optuna samplers are named in one registry,
+many candidates in one forward pass). A method names its search in :data:`SEARCHES` (name,
+what it needs, how it proposes a design: a :class:`SearchSpec`), so a new search strategy is
+one :func:`register_search` call::
+
+    register_search(SearchSpec("corner", "the best corner of the box", "optimized", True,
+                               lambda r: best_corner(r.surrogate, r.low, r.high)))
+ Optuna samplers are named in one registry,
 :data:`SAMPLERS` (name, description, builder), which configuration validation, help text and
 error messages read; :func:`register_sampler` adds one. ``gp-ucb`` (the paper's Eq. 11) is
 :class:`GPUCBSampler`, GP-UCB ``mean + kappa * std`` on the small GP of
@@ -33,14 +39,18 @@ from c2algos.codesign.gp import fit_gp, maximize_ucb
 
 __all__ = [
     "SAMPLERS",
+    "SEARCHES",
     "GPUCBSampler",
     "SamplerSpec",
+    "SearchRequest",
     "SearchResult",
+    "SearchSpec",
     "describe_samplers",
     "make_sampler",
     "optuna_search",
     "pso_search",
     "register_sampler",
+    "register_search",
 ]
 
 BatchObjective = Callable[[np.ndarray], np.ndarray]
@@ -436,3 +446,125 @@ def pso_search(
     designs = np.concatenate([d for d, _ in evaluated])
     values = np.concatenate([v for _, v in evaluated])
     return SearchResult(np.clip(best_pos, low, high), float(-best_cost), designs, values)
+
+
+# ---------------------------------------------------------------------- the search registry
+@dataclass
+class SearchRequest:
+    """What a search may use to propose the design of one design iteration.
+
+    ``config`` is the run's :class:`~c2algos.codesign.RunConfig` (its ``search_*``, ``pso_*``
+    and ``ucb_kappa`` fields); ``rng`` is the iteration's design stream (what a uniform draw
+    uses), ``seed`` the search's own seed; ``surrogate`` is None when D_init is still empty.
+    A search reports timings in ``timing_s`` (``"save"``: writing its study).
+    """
+
+    config: Any
+    iteration: int
+    low: np.ndarray
+    high: np.ndarray
+    names: Sequence[str]
+    rng: np.random.Generator
+    seed: int
+    surrogate: BatchObjective | None
+    sequence: Sequence[np.ndarray] = ()
+    storage: str | optuna.storages.BaseStorage | None = None
+    study_name: str = ""
+    sampler: str = ""
+    user_attrs: Mapping[str, Any] | None = None
+    timing_s: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SearchSpec:
+    """A design search of :data:`SEARCHES`.
+
+    Args:
+        name: its key (``MethodSpec.search``).
+        description: one line for help texts.
+        source: what ``designs.jsonl`` records as the design's ``source``.
+        needs_surrogate: whether it reads ``request.surrogate`` (without one, before any data,
+            the loop takes a uniformly random design instead).
+        propose: ``request -> design`` (a ``[d]`` array inside ``[low, high]``).
+    """
+
+    name: str
+    description: str
+    source: str
+    needs_surrogate: bool
+    propose: Callable[[SearchRequest], np.ndarray]
+
+
+SEARCHES: dict[str, SearchSpec] = {}
+
+
+def register_search(spec: SearchSpec, *, overwrite: bool = False) -> SearchSpec:
+    """Add ``spec`` to :data:`SEARCHES` (a method may then name it)."""
+    if spec.name in SEARCHES and not overwrite:
+        raise ValueError(f"search {spec.name!r} is already registered")
+    SEARCHES[spec.name] = spec
+    return spec
+
+
+def _bayesian_optimisation(r: SearchRequest) -> np.ndarray:
+    cfg = r.config
+    result = optuna_search(
+        r.surrogate,
+        r.names,
+        r.low,
+        r.high,
+        sampler=r.sampler,
+        seed=r.seed,
+        n_random=cfg.search_random_steps,
+        n_guided=cfg.search_bo_steps,
+        storage=r.storage,
+        study_name=r.study_name,
+        kappa=cfg.ucb_kappa,
+        user_attrs=r.user_attrs,
+    )
+    r.timing_s["save"] = result.timing_s["save"]
+    return result.best_design
+
+
+def _particle_swarm(r: SearchRequest) -> np.ndarray:
+    cfg = r.config
+    return pso_search(
+        r.surrogate,
+        r.low,
+        r.high,
+        seed=r.seed,
+        n_particles=cfg.pso_particles,
+        iterations=cfg.pso_iterations,
+        c1=cfg.pso_c1,
+        c2=cfg.pso_c2,
+        w=cfg.pso_w,
+    ).best_design
+
+
+def _sequence(r: SearchRequest) -> np.ndarray:
+    return r.sequence[r.iteration - r.config.n_initial_designs]
+
+
+for _search in (
+    SearchSpec(
+        "bo",
+        "Bayesian optimisation of the Q-surrogate with an Optuna sampler (search_sampler)",
+        "optimized",
+        True,
+        _bayesian_optimisation,
+    ),
+    SearchSpec(
+        "pso", "global-best PSO over the Q-surrogate (Coadapt)", "optimized", True, _particle_swarm
+    ),
+    SearchSpec(
+        "random",
+        "a uniformly random design",
+        "random",
+        False,
+        lambda r: r.rng.uniform(r.low, r.high),
+    ),
+    SearchSpec(
+        "sequence", "the next design of the config's design_sequence", "sequence", False, _sequence
+    ),
+):
+    register_search(_search)
