@@ -23,6 +23,7 @@ import re
 import shutil
 import sys
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -239,7 +240,7 @@ def envs_index(env_ids: tuple[str, ...]) -> str:
 
 def config_table() -> str:
     """Every RunConfig field: name, default, allowed values, its one-line doc and, for a key
-added after runs were saved, what those runs did (``RunConfig.from_saved``)."""
+    added after runs were saved, what those runs did (``RunConfig.from_saved``)."""
     from c2algos.codesign.config import RunConfig, _allowed
 
     lines = [
@@ -262,8 +263,16 @@ def methods_table() -> str:
     fields = [f.name for f in dataclasses.fields(next(iter(METHODS.values())))]
     lines = ["| " + " | ".join(fields) + " |", "|" + "---|" * len(fields)]
     for spec in METHODS.values():
-        cells = [str(getattr(spec, name)) for name in fields]
-        lines.append("| " + " | ".join(f"`{c}`" if c != "None" else "-" for c in cells) + " |")
+        cells = []
+        for name in fields:
+            value = getattr(spec, name)
+            if isinstance(value, Mapping):
+                value = ", ".join(f"{k} = {v!r}" for k, v in value.items())
+            if value in (None, ""):
+                cells.append("-")
+            else:
+                cells.append(str(value) if name == "description" else f"`{value}`")
+        lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
