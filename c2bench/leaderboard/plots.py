@@ -187,7 +187,9 @@ def plot_beta_by_method(table: Table, path: Path) -> Path:
         ax.set_ylim(-0.02, max(1.02, max(max(s) for s in stats.series.values()) + 0.02))
         if 0 < initial < max(len(s) for s in stats.series.values()):
             ax.axvline(initial - 0.5, color="0.5", ls=":", lw=1)
-        ax.set_xlabel("training episode (dotted: end of the initial designs)")
+            ax.set_xlabel("training episode (dotted: end of the initial designs)")
+        else:
+            ax.set_xlabel("training episode")
         ax.set_ylabel("beta")
         ax.set_title(f"{m}: {100 * stats.inside:.0f} % of {stats.n} in (0, 1)", fontsize="medium")
         ax.grid(alpha=0.3)

@@ -501,7 +501,7 @@ def _paper_section(table: Table) -> list[str]:
         )
         text = f"- {PAPER_METHOD_NAMES[a]} vs {PAPER_METHOD_NAMES[b]}: the paper finds {said}; "
         if ours is None:
-            text += "we have no later iterations of both."
+            text += "we have no later iterations of both methods here."
         else:
             text += (
                 f"ours on the later iterations {first} {ours.mean_a:.2f} ({ours.n_a} seeds) vs "
