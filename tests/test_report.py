@@ -25,7 +25,7 @@ from c2algos.codesign.loop import eval_seeds
 from c2bench.leaderboard import cli as bench_cli
 from c2bench.leaderboard.aggregate import best_so_far, build_report, table_columns
 from c2bench.leaderboard.experiment import EXPERIMENT_JSON, parse_experiment, run_dir_for
-from c2bench.leaderboard.paper_table import PAPER_P_VALUES
+from c2bench.leaderboard.paper_table import PAPER_COMPARISONS, PAPER_METHOD_NAMES, PAPER_P_VALUES
 from c2bench.leaderboard.reading import read_runs
 from c2bench.leaderboard.render import (
     ablation_sentence,
@@ -602,3 +602,279 @@ def test_gait_plot_is_gone(sweep: Path) -> None:
     from a run directory unpickles code): `--gait-episodes` is not an option any more."""
     with pytest.raises(SystemExit):
         bench_cli.main(["bench", "report", str(sweep), "--gait-episodes", "1"])
+
+
+# ----------------------------------------------------------------------------- honest headlines
+def test_the_headline_says_appears_only_at_p_below_0_05(tmp_path: Path) -> None:
+    # Two seeds each, c2 above random on the later iterations but far from significant.
+    later = {"c2": [5.0, 2.0], "random": [3.0, 3.5]}
+    for method, values in later.items():
+        for seed, value in enumerate(values):
+            write_run(run_dir_for(tmp_path, "", HC, method, seed), HC, method, seed,
+                      [1.0, 1.0, value, value])  # fmt: skip
+    (table,) = build_report(tmp_path).tables
+    p = sps.ttest_ind(later["c2"], later["random"], equal_var=False).pvalue
+    assert p > 0.05
+    sentence = ordering_sentence(table)
+    assert "appears" not in sentence
+    assert sentence.startswith("**The paper's ordering c2 > random: same order, not significant**")
+    assert f"c2 vs random: same order, not significant (p = {p:.4f})" in sentence
+    write_report(tmp_path, plots=False)
+    assert sentence in (tmp_path / "LEADERBOARD.md").read_text()
+    # The reverse order, not significant either, is said as such.
+    for seed in (0, 1):
+        write_run(run_dir_for(tmp_path, "", HC, "random", seed + 2), HC, "random", seed + 2,
+                  [1.0, 1.0, 6.0, 6.0])  # fmt: skip
+    (table,) = build_report(tmp_path).tables
+    sentence = ordering_sentence(table)
+    assert "**The paper's ordering c2 > random does not appear**" in sentence
+    p = sps.ttest_ind(later["c2"], [3.0, 3.5, 6.0, 6.0], equal_var=False).pvalue
+    assert f"c2 vs random: reversed order (random > c2), not significant (p = {p:.4f})" in sentence
+
+
+def test_the_iteration_table_shows_every_iteration_its_mean_uses(tmp_path: Path) -> None:
+    # A smoke run has 3 design iterations: all three are shown, and the mean names them.
+    for seed in (0, 1):
+        write_run(tmp_path / f"short{seed}", HC, "c2", seed, [1.0, 2.0, 3.0 + seed])
+    write_report(tmp_path, plots=False)
+    md = (tmp_path / "LEADERBOARD.md").read_text()
+    assert "| Method | n seeds | it 0 | it 1 | it 2 | Mean (it 0–2) | IQM (it 0–2) [95% CI] |" in md
+    assert "| c2 | 2 | 1.00 ± 0.00 | 2.00 ± 0.00 | 3.50 ± 0.71 | 2.17 ± 0.24 |" in md
+    # 20 iterations show the paper's columns, and say the mean is over all 20.
+    long = tmp_path / "long"
+    for seed in (0, 1):
+        write_run(long / f"r{seed}", HC, "c2", seed, [float(i) for i in range(20)])
+    write_report(long, plots=False)
+    md = (long / "LEADERBOARD.md").read_text()
+    assert "| it 1 | it 3 |" in md and "| it 0 |" not in md and "| Mean (it 0–19) |" in md
+    assert "Mean and IQM are over every iteration, it 0–19, of each seed." in md
+    assert "| 9.50 ± 0.00 |" in md  # the mean of 0..19, not of the columns shown (10.0)
+
+
+def test_methods_that_share_networks_come_from_the_registry(tmp_path: Path) -> None:
+    # coadapt_tp and coadapt_tb train the same TD3 networks and differ only in their search:
+    # their initial iterations must match (as c2's and random's), and the report checks it.
+    for seed in (0, 1):
+        for method, later in (("coadapt_tb", 5.0), ("coadapt_tp", 4.0), ("my_plugin", 3.0)):
+            write_run(tmp_path / f"{method}{seed}", HC, method, seed, [1.0 + seed, 2.0, later])
+        write_run(tmp_path / f"mix{seed}", HC, "coadapt_sp", seed, [1.0 + seed, 2.0, 1.0],
+                  config={"ind_pop_mix": 0.3})  # fmt: skip
+    (table,) = build_report(tmp_path).tables
+    # the registry's order where no experiment gives one; a plug-in the registry lacks after
+    assert list(table.methods) == ["coadapt_sp", "coadapt_tp", "coadapt_tb", "my_plugin"]
+    assert [(m.a, m.b, m.identical, m.shared) for m in table.initial_matches] == [
+        ("coadapt_tp", "coadapt_tb", 2, 2)
+    ]  # not coadapt_sp (SAC networks), not the unregistered plug-in
+    assert initial_note(table) == (
+        "coadapt_tp and coadapt_tb start from the same initial designs with the same seeds: "
+        "their initial iterations have identical eval returns in 2 of 2 shared seeds, so only "
+        "the later iterations tell them apart."
+    )
+
+
+# ----------------------------------------------------------------------------- the paper's table
+FIVE = {"coadapt_sp": 100.0, "coadapt_tp": 101.0, "coadapt_tb": 200.0, "c2": 150.0, "random": 50.0}
+
+
+def test_all_five_methods_beside_the_paper(tmp_path: Path) -> None:
+    # 20 iterations, 2 initial; return = level + 10 seed + iteration, so each seed's mean over
+    # the paper's columns (it 1, 3, ..., 19) is level + 10 seed + 10, over its later ones
+    # (it 2..19) level + 10 seed + 10.5.
+    for method, level in FIVE.items():
+        for seed in range(3):
+            write_run(tmp_path / f"{method}{seed}", HC, method, seed,
+                      [level + 10 * seed + i for i in range(20)])  # fmt: skip
+    write_report(tmp_path, plots=False)
+    md = (tmp_path / "LEADERBOARD.md").read_text()
+    (table,) = build_report(tmp_path).tables
+    assert {m: c.mean for m, c in table.paper_means.items()} == {
+        m: level + 20.0 for m, level in FIVE.items()
+    }
+    for method, level in FIVE.items():  # each method's row beside the paper's
+        name = PAPER_METHOD_NAMES[method]
+        assert f"| {name} (`{method}`), paper |" in md
+        assert f"| {name} (`{method}`), ours (n=3) | {level + 11:.2f} ± 10.00 |" in md  # #2
+        assert f"| {level + 20:.2f} ± 10.00 |\n" in md  # the Mean over #2..#20
+    later = {m: [level + 10 * s + 10.5 for s in range(3)] for m, level in FIVE.items()}
+
+    def p(a: str, b: str) -> str:
+        return f"{sps.ttest_ind(later[a], later[b], equal_var=False).pvalue:.4f}"
+
+    pairs = [(c.a, c.b) for c in table.paper_pairs]  # the paper's better one first
+    assert pairs == [("coadapt_tp", "coadapt_sp"), ("coadapt_tb", "coadapt_tp"),
+                     ("c2", "coadapt_tb"), ("c2", "random")]  # fmt: skip
+    # The paper's SP-vs-TP check: it found no difference, nor do we.
+    assert (
+        "- Coadapt_SP vs Coadapt_TP: the paper finds no significant difference (p = 0.1968); "
+        "ours on the later iterations coadapt_tp 121.50 (3 seeds) vs coadapt_sp 120.50 (3 "
+        f"seeds): no significant difference, as in the paper (p = {p('coadapt_tp', 'coadapt_sp')})."
+    ) in md
+    assert (
+        "- Coadapt_TP vs Coadapt_TB: the paper finds coadapt_tb > coadapt_tp (p = 6.140e-04); "
+        "ours on the later iterations coadapt_tb 220.50 (3 seeds) vs coadapt_tp 121.50 (3 "
+        "seeds): coadapt_tb > coadapt_tp appears (p = "
+    ) in md
+    assert "- Coadapt_TB vs Proposed method: the paper finds c2 > coadapt_tb (p = 0.0021);" in md
+    assert "reversed: coadapt_tb > c2, significant (p = " in md
+    # The ordering headline: the whole chain, each pair in the paper's words.
+    sentence = ordering_sentence(table)
+    assert sentence.startswith(
+        "**The paper's ordering c2 > coadapt_tb > coadapt_tp > coadapt_sp > random does not "
+        "appear**"
+    )
+    assert "coadapt_tp vs coadapt_sp: no significant difference, as in the paper" in sentence
+    # The comparison table has the paper's four pairs, with the initial iterations' p too.
+    assert [(c.a, c.b) for c in table.comparisons] == list(PAPER_COMPARISONS)
+    initial = {m: [level + 10 * s + 0.5 for s in range(3)] for m, level in FIVE.items()}
+    sp_tp = table.comparisons[0]
+    assert sp_tp.p_initial == pytest.approx(
+        sps.ttest_ind(initial["coadapt_sp"], initial["coadapt_tp"], equal_var=False).pvalue
+    )
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert len(results["tables"][0]["paper_pairs"]) == 4
+
+
+def test_a_short_run_says_its_paper_mean_covers_fewer_columns(tmp_path: Path) -> None:
+    for seed in (0, 1):
+        write_run(tmp_path / f"c2{seed}", HC, "c2", seed, [float(i) for i in range(10)])
+    write_report(tmp_path, plots=False)
+    md = (tmp_path / "LEADERBOARD.md").read_text()
+    assert "Our runs reach only #10: our Mean is over #2–#10" in md
+    assert "| Proposed method (`c2`), ours (n=2) | 1.00 ± 0.00 |" in md
+    assert "| – | 5.00 ± 0.00 |\n" in md  # #12..#20 missing; the mean of it 1, 3, 5, 7, 9
+
+
+# ----------------------------------------------------------------------------- surrogate probe
+def _probe_records(rng: np.random.Generator, n_iterations: int, sign: float) -> list[dict]:
+    """Probe records whose scores follow the returns (``sign`` 1) or run against them (-1)."""
+    records = []
+    for i in range(n_iterations):
+        returns = rng.uniform(0.0, 100.0, 6)
+        scores = sign * returns + rng.normal(0.0, 30.0, 6)
+        designs = [
+            {"morph": {"a": 1.0}, "score": float(s), "return": float(r),
+             "discounted_return": float(0.5 * r)}
+            for s, r in zip(scores, returns, strict=True)
+        ]  # fmt: skip
+        records.append({"iteration": i, "designs": designs})
+    return records
+
+
+def test_surrogate_fidelity_table(tmp_path: Path) -> None:
+    rng = np.random.default_rng(0)
+    probes = {}
+    for method, sign in (("c2", 1.0), ("coadapt_tb", -1.0), ("random", None)):
+        for seed in range(3):
+            run = write_run(tmp_path / f"{method}{seed}", HC, method, seed, [1.0, 2.0, 3.0])
+            if sign is not None:  # random has no surrogate: no probe.jsonl
+                probes[(method, seed)] = _probe_records(rng, 3, sign)
+                for record in probes[(method, seed)]:
+                    run.append_probe(record)
+    # One design with a non-finite score is left out of its iteration, not the whole run.
+    broken = probes[("c2", 0)][2]["designs"]
+    (tmp_path / "c20" / "probe.jsonl").write_text(
+        "\n".join(json.dumps(r) for r in probes[("c2", 0)][:2])
+        + "\n" + json.dumps({"iteration": 2, "designs": [{**broken[0], "score": None},
+                                                         *broken[1:]]}) + "\n"
+    )  # fmt: skip
+    broken_rows = broken[1:]
+    report = build_report(tmp_path)
+    assert report.problems == []
+    (table,) = report.tables
+    assert set(table.probes) == {"c2", "coadapt_tb"}  # runs without probe.jsonl are absent
+
+    def expected(designs: list[dict]) -> tuple[float, float]:
+        scores = [d["score"] for d in designs]
+        returns = [d["return"] for d in designs]
+        over = np.mean([d["score"] - d["discounted_return"] for d in designs])
+        return sps.spearmanr(scores, returns).statistic, over
+
+    c2 = table.probes["c2"]
+    rho, over = expected(probes[("c2", 1)][1]["designs"])
+    assert c2.rho[1][1] == pytest.approx(rho) and c2.overestimation[1][1] == pytest.approx(over)
+    rho, over = expected(broken_rows)
+    assert c2.rho[2][0] == pytest.approx(rho) and c2.overestimation[2][0] == pytest.approx(over)
+    assert c2.n_designs == 6
+    per_seed = {}
+    for method in ("c2", "coadapt_tb"):
+        per_seed[method] = []
+        for seed in range(3):
+            records = probes[(method, seed)]
+            rows = [broken_rows if (method, seed, i) == ("c2", 0, 2) else r["designs"]
+                    for i, r in enumerate(records)]  # fmt: skip
+            per_seed[method].append(np.mean([expected(d)[0] for d in rows]))
+        probe = table.probes[method]
+        assert list(probe.seed_rho.values()) == pytest.approx(per_seed[method])
+        assert probe.mean_rho.mean == pytest.approx(np.mean(per_seed[method]))
+        every = [probe.rho[i][s] for i in range(3) for s in range(3)]
+        assert probe.positive == pytest.approx(np.mean(np.array(every) > 0))
+    assert table.probes["c2"].mean_rho.mean > 0.5 > -0.5 > table.probes["coadapt_tb"].mean_rho.mean
+    (test,) = table.probe_comparisons
+    assert (test.a, test.b) == ("c2", "coadapt_tb")
+    assert test.p == pytest.approx(
+        sps.ttest_ind(per_seed["c2"], per_seed["coadapt_tb"], equal_var=False).pvalue
+    )
+    write_report(tmp_path)
+    md = (tmp_path / "LEADERBOARD.md").read_text()
+    assert "#### Surrogate fidelity: held-out probe designs" in md
+    section = md[md.index("#### Surrogate fidelity") :]
+    assert "| random |" not in section[: section.index("####", 5)]
+    assert f"| c2 | 3 | 6 | {table.probes['c2'].mean_rho.mean:.2f} ± " in md
+    assert f"p = {test.p:.4f}" in md or f"p = {test.p:.3e}" in md
+    assert (tmp_path / "plots" / f"probe_{HC}.png").is_file()
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["tables"][0]["probe"]["methods"]["c2"]["seed_spearman"]["1"] == pytest.approx(
+        per_seed["c2"][1]
+    )
+
+
+def test_a_malformed_probe_is_a_problem_and_its_run_leaves_the_probe_table(tmp_path: Path) -> None:
+    rng = np.random.default_rng(1)
+    for seed in (0, 1):
+        run = write_run(tmp_path / f"c2{seed}", HC, "c2", seed, [1.0, 2.0])
+        for record in _probe_records(rng, 2, 1.0):
+            run.append_probe(record)
+    with (tmp_path / "c21" / "probe.jsonl").open("a") as f:
+        f.write('{"iteration": 2, "desi\n')  # a torn line
+    report = build_report(tmp_path)
+    (problem,) = report.problems
+    assert problem.kind == "malformed" and problem.path == tmp_path / "c21" / "probe.jsonl"
+    assert problem.message.startswith("line 3: malformed line")
+    (table,) = report.tables
+    assert table.methods["c2"].n_seeds == 2  # still in the returns tables
+    assert list(table.probes["c2"].seed_rho) == [0]
+
+
+# ----------------------------------------------------------------------------- beta per arm
+def test_beta_over_initial_and_later_designs_per_arm(tmp_path: Path) -> None:
+    write_experiment(
+        tmp_path,
+        {"name": "arms", "profile": "smoke", "envs": [HC], "seeds": 2,
+         "groups": {"base": {"methods": ["c2"]},
+                    "official": {"methods": ["c2"], "reference_group": "base",
+                                 "overrides": {"beta_rule": "official"}}}},
+    )  # fmt: skip
+    levels = {"base": (0.2, 0.6), "official": (0.1, 0.05)}  # beta on initial / later designs
+    for group, (first, then) in levels.items():
+        for seed in (0, 1):
+            write_run(
+                run_dir_for(tmp_path, group, HC, "c2", seed), HC, "c2", seed,
+                [1.0 + seed, 2.0, 3.0 + group.startswith("o"), 4.0],
+                betas=lambda i, e, first=first, then=then: first if i < 2 else then,
+                config={"beta_rule": "official"} if group == "official" else None,
+            )  # fmt: skip
+    report = build_report(tmp_path)
+    assert report.problems == []
+    (table,) = report.tables
+    assert list(table.betas) == ["c2", "official/c2"]
+    for method, (first, then) in zip(table.betas, levels.values(), strict=True):
+        beta = table.betas[method]
+        assert (beta.initial_mean, beta.later_mean) == (pytest.approx(first), pytest.approx(then))
+    (comparison,) = table.comparisons
+    assert (comparison.a, comparison.b) == ("official/c2", "c2")
+    assert comparison.p_initial == pytest.approx(1.0)  # the same initial returns
+    write_report(tmp_path)
+    md = (tmp_path / "LEADERBOARD.md").read_text()
+    assert "| mean, initial designs | mean, later designs |" in md
+    assert "| official/c2 | 2 | 16 | 100 % | 0.075 | 0.100 | 0.050 |" in md  # 2 x 4 x 2
+    assert "| p initial (Welch) |" in md
