@@ -2,13 +2,17 @@
 
 One Minari episode per training episode of the run, every design's included: observations end
 with the design, as in the env; actions are in the env's units (the loop stores SB3's scaled
-[-1, 1] actions); each episode's ``infos`` carry its ``iteration`` and ``episode`` and the
-dataset's description names the run, so per-design subsets are a filter away. Minari is an
-optional dependency: ``pip install "c2-codesign[minari]"``.
+[-1, 1] actions); each episode's ``infos`` carry its ``iteration``, ``episode`` and ``morph``
+(the design, in ``morph_names`` order) and the dataset's description names the run, so
+per-design subsets are a filter away. The dataset's env spec holds the run's best design as
+the env argument ``morph``: ``dataset.recover_environment()`` (and ``eval_env=True``) builds
+that design, ``dataset.recover_environment(morph=episode.infos["morph"][0])`` an episode's.
+Minari is an optional dependency: ``pip install "c2-codesign[minari]"``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from contextlib import contextmanager
 from pathlib import Path
@@ -16,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from c2algos.codesign import RunConfig, make_env
+from c2algos.codesign import make_env
+from c2bench.evaluate import read_run_config
 from c2bench.rundir import RunDataError, RunDirectory
 
 
@@ -60,10 +65,13 @@ def export_dataset(run_dir: Path | str, out: Path | str, dataset_id: str | None 
             'export-dataset needs Minari: pip install "c2-codesign[minari]"'
         ) from err
     rundir = RunDirectory(run_dir)
-    config = RunConfig.from_dict(rundir.read_config())
+    config = read_run_config(rundir)
     env_name = config.env_id.rsplit(":", 1)[-1].removesuffix("-v0")
     dataset_id = dataset_id or f"c2/{env_name}-{config.method}-seed{config.seed}-v0"
-    env = make_env(config)
+    designs, best = _designs(rundir)
+    # The env (and so the dataset's env spec, which recover_environment makes) has the best
+    # design as its constructor argument: a design the dataset holds, not the stock one.
+    env = make_env(dataclasses.replace(config, env_kwargs={**config.env_kwargs, "morph": best}))
     low, high = env.action_space.low, env.action_space.high
     episodes = []
     for k, (name, chunk) in enumerate(_named_chunks(rundir)):
@@ -73,6 +81,11 @@ def export_dataset(run_dir: Path | str, out: Path | str, dataset_id: str | None 
         observations = np.concatenate([chunk["observations"], chunk["next_observations"][-1:]])
         terminal = chunk["dones"].astype(bool) & ~chunk["timeouts"].astype(bool)
         iteration, episode = rundir.chunk_key(name)
+        if iteration not in designs:
+            raise RunDataError(
+                f"{rundir.root}: the checkpoint covers episodes of design iteration {iteration}, "
+                "which designs.jsonl does not record"
+            )
         episodes.append(
             EpisodeBuffer(
                 id=k,
@@ -84,6 +97,7 @@ def export_dataset(run_dir: Path | str, out: Path | str, dataset_id: str | None 
                 infos={
                     "iteration": np.full(n + 1, iteration),
                     "episode": np.full(n + 1, episode),
+                    "morph": np.tile(np.asarray(designs[iteration], np.float64), (n + 1, 1)),
                 },
             )
         )
@@ -92,16 +106,35 @@ def export_dataset(run_dir: Path | str, out: Path | str, dataset_id: str | None 
             dataset_id=dataset_id,
             buffer=episodes,
             env=env,
+            eval_env=env,  # the best design, also for recover_environment(eval_env=True)
             algorithm_name=f"c2 co-design loop, method {config.method}",
             description=(
                 f"D_pop of the co-design run {config.env_id} / {config.method} / seed "
                 f"{config.seed} (profile {config.profile}): every training episode of every "
-                "design; the design is the observation's last entries and infos['iteration'] "
-                "names the design iteration."
+                "design; the design is the observation's last entries (and infos['morph']), "
+                "infos['iteration'] names the design iteration, and the env spec holds the "
+                "best design (recover_environment(morph=...) makes another)."
             ),
         )
     env.close()
     return dataset
+
+
+def _designs(rundir: RunDirectory) -> tuple[dict[int, list[float]], Any]:
+    """The design of every iteration a checkpoint covers (finished ones from
+    ``designs.jsonl``, the current one from the checkpoint) and the best finished design
+    (before the first finishes: the current one)."""
+    records = rundir.read_designs()
+    designs = {r["iteration"]: [float(v) for v in r["morph"].values()] for r in records}
+    loaded = rundir.load_checkpoint()
+    current = loaded[0]["progress"] if loaded is not None else {}
+    if current.get("design") is not None:
+        designs[current["iteration"]] = [float(v) for v in current["design"]["morph"]]
+    if records:
+        return designs, dict(max(records, key=lambda r: r["eval_return"])["morph"])
+    if current.get("design") is not None:
+        return designs, designs[current["iteration"]]
+    raise RunDataError(f"{rundir.root}: no design iteration started, so no transitions to export")
 
 
 def _named_chunks(rundir: RunDirectory):

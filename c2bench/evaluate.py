@@ -1,38 +1,117 @@
 """``c2 eval``: replay a design of a finished (or running) run with its saved policy.
 
-The design's record in the run directory names its policy file and the seeds of its
-evaluation episodes, and the episodes are replayed through the loop's own
-:func:`~c2algos.codesign.trainer.rollout`, so the returns of the recorded seeds are the
-recorded ones exactly (same machine and library versions). ``--video`` records the episodes
-with Gymnasium's ``RecordVideo`` (``pip install "c2-codesign[video]"``).
+The design's record in the run directory names the seeds of its evaluation episodes, and the
+episodes are replayed through the loop's own :func:`~c2algos.codesign.trainer.rollout`, so the
+returns of the recorded seeds are the recorded ones exactly (same machine and library
+versions). ``--video`` records the episodes with Gymnasium's ``RecordVideo``
+(``pip install "c2-codesign[video]"``).
 
-Trust: the policy is an SB3 zip, which unpickles Python objects when loaded; replay only runs
-you made.
+Trust: a run directory chooses no code. Its env id and method are looked up in the registries
+(Gymnasium's env ids, :data:`~c2algos.codesign.METHODS`), and a ``module:EnvId`` env id only
+when ``module`` is already imported (``c2 --import MODULE``, an installed entry point); the
+policy is rebuilt from the method's learner and the run's config, and only the weights
+(``policy.pth``) are read from its SB3 zip, with ``torch.load(weights_only=True)``: the zip's
+pickled objects are never loaded. :func:`read_run_config` and :func:`load_policy` are these
+checks, for any reader of run directories (``c2 export-dataset`` too).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import importlib
+import io
 import shutil
 import tempfile
+import zipfile
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import torch as th
+from stable_baselines3.common.base_class import BaseAlgorithm
 
-from c2algos.codesign import RunConfig, make_env
+from c2algos.codesign import LEARNERS, RunConfig, make_env
 from c2algos.codesign.loop import eval_seeds
 from c2algos.codesign.trainer import rollout
+from c2bench.registries import check_env_id, registered_method
 from c2bench.rundir import RunDataError, RunDirectory
 
+POLICY_WEIGHTS = "policy.pth"  # the member of an SB3 zip that holds the policy's state dict
 
-def _policy_class(name: str) -> type:
-    module, _, qualname = name.partition(":")
-    obj: Any = importlib.import_module(module)
-    for part in qualname.split("."):
-        obj = getattr(obj, part)
-    return obj
+
+def read_run_config(rundir: RunDirectory) -> RunConfig:
+    """The run's config, its env id and method found in the registries without importing
+    (:mod:`c2bench.registries`).
+
+    Raises:
+        RunDataError: ``config.json`` is unreadable or invalid, names an unregistered env id
+            or method, or
+            a ``module:EnvId`` whose module is not imported (``c2 --import MODULE`` imports a
+            plug-in the user trusts).
+    """
+    values = rundir.read_config()
+    try:
+        config = RunConfig.from_saved(values)
+        check_env_id(config.env_id)
+        registered_method(config.method)
+    except ValueError as err:
+        raise RunDataError(f"{rundir.config}: {err}") from None
+    return config
+
+
+def load_policy(
+    rundir: RunDirectory, config: RunConfig, record: dict[str, Any], env: gym.Env
+) -> BaseAlgorithm:
+    """The individual policy of the design ``record``, on the CPU, without unpickling.
+
+    The method's learner is built for ``env`` from ``config`` (net_arch and the rest), and
+    the weights come from the ``policy.pth`` of the iteration's SB3 zip, read with
+    ``torch.load(weights_only=True)``.
+
+    Raises:
+        RunDataError: the record names another policy class than the method's learner, or
+            the zip is missing, not an SB3 zip, or holds no weights that fit that learner.
+    """
+    spec = registered_method(config.method)
+    model = LEARNERS[spec.individual](env, config, "cpu")
+    learner = type(model)
+    recorded = record.get("policy_class")
+    # Only the class name is compared: the run names a class, it never chooses the code, and
+    # a class moved to another module since the run was made is still the same learner.
+    if recorded is not None and str(recorded).rpartition(":")[2] != learner.__qualname__:
+        raise RunDataError(
+            f"{rundir.designs}: iteration {record['iteration']}: policy_class {recorded!r} is "
+            f"not the learner of method {config.method!r} ({learner.__module__}:"
+            f"{learner.__qualname__}); c2 eval builds policies from the method registry only"
+        )
+    path = rundir.policy_path(record["iteration"])
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = archive.read(POLICY_WEIGHTS)
+    except FileNotFoundError:
+        raise RunDataError(f"{path}: missing policy file") from None
+    except (OSError, zipfile.BadZipFile, KeyError) as err:
+        raise RunDataError(f"{path}: not an SB3 zip with {POLICY_WEIGHTS} ({err})") from None
+    try:
+        weights = th.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+    except Exception as err:  # noqa: BLE001 - any refusal of weights_only is the same answer
+        raise RunDataError(
+            f"{path}: {POLICY_WEIGHTS} is not plain weights ({_first_words(err)}); nothing in "
+            "it was run"
+        ) from None
+    try:
+        model.policy.load_state_dict(weights)
+    except Exception as err:  # noqa: BLE001 - wrong keys, shapes or a non-dict all mean misfit
+        raise RunDataError(
+            f"{path}: its weights do not fit the {learner.__qualname__} of method "
+            f"{config.method!r} with net_arch {list(config.net_arch)} ({_first_words(err)})"
+        ) from None
+    return model
+
+
+def _first_words(err: Exception, limit: int = 160) -> str:
+    """An error's text on one line, cut at ``limit`` characters (torch's run to pages)."""
+    text = " ".join(str(err).split()) or type(err).__name__
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 def select_design(rundir: RunDirectory, design: str) -> dict[str, Any]:
@@ -69,34 +148,41 @@ def evaluate_run(
         video: an ``.mp4`` path: record every episode there (``name-episode-K.mp4`` for K > 0).
     """
     rundir = RunDirectory(run_dir)
-    config = RunConfig.from_dict(rundir.read_config())
+    config = read_run_config(rundir)
     record = select_design(rundir, design)
     n = episodes or len(record["eval_seeds"])
     if n < 1:
         raise ValueError(f"--episodes {n} must be >= 1")
     seeds = eval_seeds(dataclasses.replace(config, eval_episodes=n), record["iteration"])
-    model = _policy_class(record["policy_class"]).load(rundir.root / record["policy"], device="cpu")
     render = {"render_mode": "rgb_array"} if video else {}
     env = make_env(dataclasses.replace(config, env_kwargs={**config.env_kwargs, **render}))
-    env.unwrapped.set_morph(list(record["morph"].values()))
-    if video:
-        video = Path(video)
-        folder = Path(tempfile.mkdtemp(prefix="c2-eval-"))
-        env = gym.wrappers.RecordVideo(
-            env, str(folder), episode_trigger=lambda _: True, name_prefix="episode"
-        )
+    folder = Path(tempfile.mkdtemp(prefix="c2-eval-")) if video else None
     try:
-        returns = [float(rollout(env, model, seed)["episode_return"]) for seed in seeds]
+        try:
+            model = load_policy(rundir, config, record, env)
+            env.unwrapped.set_morph(list(record["morph"].values()))
+            if folder is not None:
+                env = gym.wrappers.RecordVideo(
+                    env, str(folder), episode_trigger=lambda _: True, name_prefix="episode"
+                )
+            returns = [float(rollout(env, model, seed)["episode_return"]) for seed in seeds]
+        finally:
+            env.close()  # RecordVideo writes the last video here
+        videos = [] if folder is None else _move_videos(folder, Path(video))
     finally:
-        env.close()
-    videos = []
-    if video:
-        video.parent.mkdir(parents=True, exist_ok=True)
-        # RecordVideo names them episode-episode-K.mp4: order by K, not as text (10 < 2).
-        recorded = sorted(folder.glob("*.mp4"), key=lambda p: int(p.stem.rsplit("-", 1)[1]))
-        for k, path in enumerate(recorded):
-            target = video if k == 0 else video.with_name(f"{video.stem}-episode-{k}{video.suffix}")
-            shutil.move(path, target)
-            videos.append(target)
-        shutil.rmtree(folder, ignore_errors=True)
+        if folder is not None:
+            shutil.rmtree(folder, ignore_errors=True)
     return {"record": record, "seeds": seeds, "returns": returns, "videos": videos}
+
+
+def _move_videos(folder: Path, video: Path) -> list[Path]:
+    """RecordVideo's files to ``video`` and ``video-episode-K`` (K > 0)."""
+    video.parent.mkdir(parents=True, exist_ok=True)
+    # RecordVideo names them episode-episode-K.mp4: order by K, not as text (10 < 2).
+    recorded = sorted(folder.glob("*.mp4"), key=lambda p: int(p.stem.rsplit("-", 1)[1]))
+    videos = []
+    for k, path in enumerate(recorded):
+        target = video if k == 0 else video.with_name(f"{video.stem}-episode-{k}{video.suffix}")
+        shutil.move(path, target)
+        videos.append(target)
+    return videos

@@ -11,8 +11,10 @@ or dropped without a word.
 kind            what, and what the report does with the run
 ==============  ==============================================================================
 bad-experiment  the sweep's ``experiment.json`` does not load: the runs are read without it
-bad-config      ``config.json`` missing, not a JSON object, or without a valid env_id, method
-                and seed: the run is left out of the tables
+bad-config      ``config.json`` missing, not a JSON object, or without a valid env_id, method,
+                seed and schedule (:data:`_SCHEDULE_KEYS`): the run is left out of the tables
+outside         the run folder is a symbolic link, or a file or folder in it leads outside it
+                (:meth:`~c2bench.rundir.RunDirectory.check_contained`): left out, never read
 malformed       a line of ``designs.jsonl`` / a row of ``episodes.csv`` / ``summary.json``
                 that does not parse or lacks a key (named by file and line): left out
 non-finite      a NaN or infinite return or env-step count (named by file and line): left out
@@ -21,6 +23,11 @@ duplicate       two run directories with the same group, env, method and seed: t
 mixed-budget    runs of one group and env with different profiles or budgets
                 (:data:`BUDGET_KEYS`): each budget gets its own table, never one pooled table
 ==============  ==============================================================================
+
+A run whose files all read is then cross-checked: its place against ``config.json``, the
+files against each other and against the experiment
+(:mod:`~c2bench.leaderboard.consistency`, whose table lists those kinds); each disagreement is
+a problem of its own kind, and the run is left out of every table.
 """
 
 from __future__ import annotations
@@ -35,16 +42,19 @@ from typing import Any
 import numpy as np
 
 from c2algos.codesign import RunConfig
+from c2bench.leaderboard.consistency import KINDS, Finding, check_run
 from c2bench.leaderboard.experiment import EXPERIMENT_JSON, Experiment, run_dir_for
 from c2bench.rundir import RunDataError, RunDirectory, finite
 
 PROBLEM_KINDS = (
     "bad-experiment",
     "bad-config",
+    "outside",
     "malformed",
     "non-finite",
     "duplicate",
     "mixed-budget",
+    *KINDS,
 )
 
 BUDGET_KEYS = (
@@ -134,6 +144,14 @@ def find_run_dirs(root: Path) -> list[Path]:
             subfolders.clear()  # a run's own folders (checkpoints, logs) hold no runs
         else:
             subfolders.sort()
+            # os.walk lists a link to a folder but never enters it: a run behind one is
+            # listed here, and load_run reports it instead of reading it.
+            found += [
+                Path(folder, s)
+                for s in subfolders
+                if os.path.islink(os.path.join(folder, s))
+                and RunDirectory(Path(folder, s)).exists()
+            ]
     return sorted(found)
 
 
@@ -148,9 +166,23 @@ def group_of(root: Path, run_dir: Path, experiment: Experiment | None) -> str:
     return first if first in {g.name for g in experiment.groups} else ""
 
 
-def load_run(run_dir: Path, group: str = "") -> tuple[RunRecord | None, list[Problem]]:
-    """Read and check one run directory: the record, or ``None`` and why it is left out."""
+def load_run(
+    run_dir: Path, group: str = "", root: Path | None = None, experiment: Experiment | None = None
+) -> tuple[RunRecord | None, list[Problem]]:
+    """Read and check one run directory: the record, or ``None`` and why it is left out.
+
+    Args:
+        run_dir: the run directory.
+        group: the experiment group it belongs to (:func:`group_of`).
+        root: the report root (default: the run directory's parent).
+        experiment: the sweep's experiment, against which the run's place and settings are
+            checked (:mod:`~c2bench.leaderboard.consistency`).
+    """
     directory = RunDirectory(run_dir)
+    try:
+        directory.check_contained(within=Path(run_dir).parent if root is None else root)
+    except RunDataError as err:
+        return None, [Problem("outside", directory.root, f"{err}; left out")]
     try:
         config = directory.read_config()
     except RunDataError as err:
@@ -163,6 +195,9 @@ def load_run(run_dir: Path, group: str = "") -> tuple[RunRecord | None, list[Pro
     # As on resume, a RunConfig key added after the run was saved counts at its default, so
     # neither the budget check nor the settings line mistakes a run's age for a difference.
     config = {**RunConfig().to_dict(), **config}
+    bad = _schedule_problem(config)
+    if bad:
+        return None, [Problem("bad-config", directory.config, f"{bad}; left out")]
     problems = []
     try:
         designs = directory.read_designs()
@@ -188,6 +223,13 @@ def load_run(run_dir: Path, group: str = "") -> tuple[RunRecord | None, list[Pro
             Problem("malformed", directory.summary, f"{_reason(err, directory.summary)}; left out")
         )
     problems += _value_problems(directory, designs, episodes)
+    if not problems:  # cross-checks read values that the checks above vouch for
+        root = Path(run_dir).parent if root is None else Path(root)
+        found = check_run(
+            directory, config, designs, episodes, summary,
+            root=root, group=group, experiment=experiment,
+        )  # fmt: skip
+        problems = _capped(found)
     if problems:
         return None, problems
     return RunRecord(Path(run_dir), group, config, designs, episodes, summary), []
@@ -213,11 +255,29 @@ def _identity_problem(config: dict[str, Any]) -> str | None:
     return None
 
 
+# Config keys the cross-checks count with: ints, at least this.
+_SCHEDULE_KEYS = {
+    "design_iterations": 1,
+    "n_initial_designs": 0,
+    "initial_episodes": 0,
+    "episodes_per_design": 0,
+    "eval_episodes": 1,
+}
+
+
+def _schedule_problem(config: dict[str, Any]) -> str | None:
+    for key, least in _SCHEDULE_KEYS.items():
+        value = config.get(key)
+        if not isinstance(value, int) or isinstance(value, bool) or value < least:
+            return f"{key} = {value!r} is not an int >= {least}"
+    return None
+
+
 def _value_problems(
     directory: RunDirectory, designs: list[dict[str, Any]], episodes: list[dict[str, Any]]
 ) -> list[Problem]:
     """Non-finite numbers, and design records without a number the report needs."""
-    found: list[tuple[str, Path, str]] = []
+    found: list[Finding] = []
     for n, record in enumerate(designs, start=1):
         for key in ("eval_return", "env_steps"):
             if key not in record:
@@ -233,9 +293,14 @@ def _value_problems(
         for key in ("return", "beta"):
             if row[key] is not None and not finite(row[key]):
                 found.append(("non-finite", directory.episodes, f"line {n}: {key} = {row[key]!r}"))
+    return _capped(found)
+
+
+def _capped(found: list[Finding]) -> list[Problem]:
+    """The first five findings as problems, and how many more there are."""
     problems = [Problem(kind, path, f"{message}; left out") for kind, path, message in found[:5]]
     if len(found) > 5:  # the first few say enough
-        problems.append(Problem(found[5][0], found[5][1], f"and {len(found) - 5} more such values"))
+        problems.append(Problem(found[5][0], found[5][1], f"and {len(found) - 5} more such"))
     return problems
 
 
@@ -258,7 +323,7 @@ def read_runs(
     root = Path(root)
     runs, problems = [], []
     for run_dir in find_run_dirs(root):
-        record, found = load_run(run_dir, group_of(root, run_dir, experiment))
+        record, found = load_run(run_dir, group_of(root, run_dir, experiment), root, experiment)
         problems += found
         if record is not None:
             runs.append(record)
