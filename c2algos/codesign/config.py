@@ -278,12 +278,7 @@ class RunConfig:
     def from_saved(cls, values: dict[str, Any]) -> RunConfig:
         """A validated config from a run's saved config (``config.json``): a field the saved
         config lacks (the run predates it) takes its ``legacy`` value, what that run did."""
-        legacy = {
-            f.name: f.metadata["legacy"]
-            for f in dataclasses.fields(cls)
-            if f.metadata["legacy"] is not _MISSING and f.name not in values
-        }
-        return cls.from_dict({**values, **legacy})
+        return cls.from_dict(saved_values(values, defaults=False))
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> RunConfig:
@@ -319,6 +314,20 @@ class RunConfig:
                 raise ValueError(f"{key} = {designs!r} must be a list of lists of numbers")
         if self.device not in ("auto", "cpu", "cuda") and not self.device.startswith("cuda:"):
             raise ValueError(f"device = {self.device!r} must be auto, cpu, cuda or cuda:N")
+
+
+def saved_values(values: dict[str, Any], *, defaults: bool = True) -> dict[str, Any]:
+    """A saved config's values with what the run did for the fields it lacks: a field's
+    ``legacy`` value where it has one, else (``defaults``) its default. Nothing is validated."""
+    filled = {}
+    for f in dataclasses.fields(RunConfig):
+        if f.name in values:
+            continue
+        if f.metadata["legacy"] is not _MISSING:
+            filled[f.name] = f.metadata["legacy"]
+        elif defaults:
+            filled[f.name] = f.default if f.default is not _MISSING else f.default_factory()
+    return {**values, **filled}
 
 
 def field_names() -> list[str]:
