@@ -133,8 +133,9 @@ def build_parser() -> argparse.ArgumentParser:
         "eval",
         help="replay a design of a run with its saved policy (optionally to an MP4)",
         description="Replays the chosen design with its saved policy on the recorded "
-        "evaluation seeds and prints the returns. Policies are SB3 zips, which run code when "
-        "loaded: evaluate only runs you made.",
+        "evaluation seeds and prints the returns. The policy is rebuilt from the run's method and "
+        "config and only its weights are read from the SB3 zip (torch.load(weights_only=True)); "
+        "the env id and method must be registered (c2 --import MODULE for a plug-in).",
     )
     ev.add_argument("run_dir", type=Path, help="a run directory of c2 run")
     ev.add_argument("--design", default="best", help="best (default) or an iteration number")

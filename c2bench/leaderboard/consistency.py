@@ -361,9 +361,7 @@ def design_space(env_id: str, env_kwargs: str) -> tuple[tuple[str, ...], list[fl
     """
     import gymnasium as gym
 
-    import c2envs  # noqa: F401  (registers the C2 env ids)
-
-    check_env_id(env_id)
+    check_env_id(env_id)  # registers the C2 env ids, imports nothing the run names
     try:
         env = gym.make(env_id, **json.loads(env_kwargs))
     except Exception as err:  # noqa: BLE001 - whatever the constructor raises, it does not build
