@@ -14,9 +14,10 @@ Exit status: 0 all ran, 1 a run failed (after all the others ran), 2 bad input, 
 started, running ones stop at a checkpoint; the same command continues). ``c2 bench report``
 aggregates whatever run directories exist under ``DIR`` (complete or partial) into
 ``DIR/LEADERBOARD.md``, ``results.json``, ``results.csv`` and ``plots/``, listing every
-problem with the run directories under "Problems" and on stderr; with ``--strict`` a problem
-is an error (exit 1, nothing written); ``--complete-only`` leaves out the runs still in
-progress. Without the ``c2`` script:
+problem with the run directories (a file that does not read, a run whose place, files and
+experiment disagree: :mod:`~c2bench.leaderboard.consistency`) under "Problems" and on stderr,
+each such run left out; with ``--strict`` a problem is an error (exit 1, nothing written);
+``--complete-only`` leaves out the runs still in progress. Without the ``c2`` script:
 ``python -m c2bench.leaderboard.cli bench run ...``.
 """
 

@@ -110,6 +110,12 @@ def _place(run: _Run, root: Path, group: str, experiment: Experiment | None) -> 
     label = f"{config['env_id']}/{config['method']}/seed{config['seed']}"
     runs = root / "runs"
     if experiment is not None and folder.is_relative_to(runs):
+        if experiment.grouped and not group:
+            groups = [g.name for g in experiment.groups]
+            where = f"`{folder.relative_to(root).as_posix()}`"
+            return [
+                ("misplaced", run.directory.config, f"{where} is in no group's folder {groups}")
+            ]
         own = run_dir_for(root, group, config["env_id"], config["method"], config["seed"])
         if folder != own:
             return [
