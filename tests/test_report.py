@@ -756,7 +756,7 @@ def _probe_records(rng: np.random.Generator, n_iterations: int, sign: float) -> 
              "discounted_return": float(0.5 * r)}
             for s, r in zip(scores, returns, strict=True)
         ]  # fmt: skip
-        records.append({"iteration": i, "designs": designs})
+        records.append({"iteration": i, "designs": designs, "seconds": 2.0 + i})
     return records
 
 
@@ -822,6 +822,15 @@ def test_surrogate_fidelity_table(tmp_path: Path) -> None:
     assert f"| c2 | 3 | 6 | {table.probes['c2'].mean_rho.mean:.2f} ± " in md
     assert f"p = {test.p:.4f}" in md or f"p = {test.p:.3e}" in md
     assert (tmp_path / "plots" / f"probe_{HC}.png").is_file()
+    assert f"![probe_{HC}](plots/probe_{HC}.png)" in md
+    # the probe's cost: c2 seed 0's rewritten last record has no "seconds"
+    assert table.probes["coadapt_tb"].seconds == pytest.approx(3.0)
+    assert table.probes["c2"].seconds == pytest.approx(23 / 8)
+    assert "| probe s / iteration |" in md and "| 3.0 |\n" in md
+    with open(tmp_path / "results.csv", newline="") as f:
+        rows = {(r["method"], r["statistic"]): r for r in csv.DictReader(f)}
+    assert float(rows[("c2", "probe_spearman")]["value"]) == pytest.approx(np.mean(per_seed["c2"]))
+    assert ("random", "probe_spearman") not in rows
     results = json.loads((tmp_path / "results.json").read_text())
     assert results["tables"][0]["probe"]["methods"]["c2"]["seed_spearman"]["1"] == pytest.approx(
         per_seed["c2"][1]

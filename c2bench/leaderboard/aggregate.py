@@ -256,6 +256,7 @@ class ProbeStats:
     seed_overestimation: dict[int, float]  # seed -> mean overestimation over its iterations
     positive: float | None  # share of (seed, iteration) with rho > 0
     n_designs: int  # probe designs per iteration (the largest)
+    seconds: float | None = None  # mean wall time of the probe per iteration, where recorded
 
     @property
     def mean_rho(self) -> Cell | None:
@@ -561,7 +562,11 @@ def _probe_iteration(designs: list[dict[str, Any]]) -> tuple[float | None, float
     """Spearman(score, zero-shot return) and mean(score - discounted return) of one record's
     probe designs (those with finite values)."""
     keys = ("score", "return", "discounted_return")
-    rows = [[float(d[k]) for k in keys] for d in designs if all(finite(d.get(k)) for k in keys)]
+    rows = [
+        [float(d[k]) for k in keys]
+        for d in designs
+        if isinstance(d, dict) and all(finite(d.get(k)) for k in keys)
+    ]
     if not rows:
         return None, None
     score, ret, discounted = np.array(rows).T
@@ -577,15 +582,20 @@ def probe_stats(
     for m, s in methods.items():
         rho: dict[int, dict[int, float]] = defaultdict(dict)
         over: dict[int, dict[int, float]] = defaultdict(dict)
-        n_designs = 0
+        n_designs, seconds = 0, []
         for run in s.runs:
             for record in probes.get(run.run_dir, []):
+                iteration = record.get("iteration")
+                if not isinstance(iteration, int) or isinstance(iteration, bool):
+                    continue  # read_probe vouches for "designs" only
                 r, o = _probe_iteration(record["designs"])
                 n_designs = max(n_designs, len(record["designs"]))
+                if finite(record.get("seconds")):
+                    seconds.append(float(record["seconds"]))
                 if r is not None:
-                    rho[int(record["iteration"])][run.seed] = r
+                    rho[iteration][run.seed] = r
                 if o is not None:
-                    over[int(record["iteration"])][run.seed] = o
+                    over[iteration][run.seed] = o
         if not rho and not over:
             continue
 
@@ -605,6 +615,7 @@ def probe_stats(
             seed_overestimation=by_seed(over),
             positive=float(np.mean(np.array(every) > 0)) if every else None,
             n_designs=n_designs,
+            seconds=_mean_or_none(seconds),
         )
     return out
 

@@ -390,18 +390,13 @@ def _probe_section(table: Table) -> list[str]:
             _fmt(p.mean_rho),
             "–" if p.positive is None else f"{100 * p.positive:.0f} %",
             _fmt(p.mean_overestimation),
+            _number(p.seconds, 1),
         ]
         for m, p in probes.items()
     ]
-    summary = [
-        "Method",
-        "seeds",
-        "probe designs",
-        "mean Spearman",
-        "rho > 0",
-        "mean overestimation",
-    ]
-    lines += ["", *_table(summary, rows), ""]
+    summary = ["Method", "seeds", "probe designs", "mean Spearman", "rho > 0",
+               "mean overestimation", "probe s / iteration"]  # fmt: skip
+    lines += ["", *_drop_empty(summary, rows, "probe s / iteration"), ""]
     if table.probe_comparisons:
         tests = "; ".join(
             f"{c.a} ({c.mean_a:.2f}, {c.n_a} seeds) vs {c.b} ({c.mean_b:.2f}, {c.n_b} seeds): "
@@ -566,6 +561,7 @@ def _table_section(report: Report, table: Table, images: list[Path], level: str)
         lines += [""]
     if table.probes:
         lines += _probe_section(table)
+        lines += [*_links(report, [by_name["probe"]] if "probe" in by_name else []), ""]
     if table.ablation is not None:
         lines += _ablation_section(table)
         lines += _links(report, [by_name["ablation"]] if "ablation" in by_name else [])
@@ -658,15 +654,15 @@ def report_to_dict(report: Report) -> dict[str, Any]:
             "n_seeds": s.n_seeds,
             "partial_seeds": s.partial_seeds,
             "cells": {str(k): vars(c) for k, c in s.cells.items()},
-            "seed_means": {str(k): v for k, v in s.seed_means.items()},
-            "initial_means": {str(k): v for k, v in s.initial_means.items()},
-            "later_means": {str(k): v for k, v in s.later_means.items()},
+            "seed_means": _seeds(s.seed_means),
+            "initial_means": _seeds(s.initial_means),
+            "later_means": _seeds(s.later_means),
             "all": _cell_dict(s.all),
             "initial": _cell_dict(s.initial),
             "later": _cell_dict(s.later),
             "iqm": vars(s.iqm),
             "later_iqm": None if s.later_iqm is None else vars(s.later_iqm),
-            "best": {str(k): v for k, v in s.best.items()},
+            "best": _seeds(s.best),
             "returns": {str(r.seed): r.returns.tolist() for r in s.runs},
         }
 
@@ -714,6 +710,7 @@ def report_to_dict(report: Report) -> dict[str, Any]:
                         "seed_spearman": _seeds(p.seed_rho),
                         "seed_overestimation": _seeds(p.seed_overestimation),
                         "share_positive": p.positive,
+                        "seconds_per_iteration": p.seconds,
                     }
                     for m, p in t.probes.items()
                 },
@@ -799,8 +796,9 @@ def csv_rows(report: Report) -> list[dict[str, Any]]:
     """Long-format rows of ``results.csv``: ours and the paper's, one statistic per row.
 
     Our statistics: ``iteration_K`` (0-based), ``mean``, ``mean_initial``, ``mean_later``,
-    ``iqm``, ``iqm_later``, ``best_so_far_at_N`` (env steps); the paper's: ``#K`` as it
-    prints them (1-based) and ``mean``.
+    ``iqm``, ``iqm_later``, ``probe_spearman`` and ``probe_overestimation`` (over seeds of
+    each seed's mean over its iterations, where runs have a probe), ``best_so_far_at_N`` (env
+    steps); the paper's: ``#K`` as it prints them (1-based) and ``mean``.
     """
     rows = []
     for t in report.tables:
@@ -836,6 +834,9 @@ def csv_rows(report: Report) -> list[dict[str, Any]]:
                             "ci_high": interval.high,
                         }
                     )
+            if m in t.probes:
+                add("probe_spearman", t.probes[m].mean_rho)
+                add("probe_overestimation", t.probes[m].mean_overestimation)
             if t.budget_matched is not None:
                 for point, c in zip(
                     t.budget_matched.points, t.budget_matched.cells[m], strict=True
