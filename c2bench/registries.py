@@ -14,6 +14,7 @@ import sys
 
 import gymnasium as gym
 
+import c2envs  # noqa: F401  (the shipped env ids are registered ones)
 from c2algos.codesign import MethodSpec, get_method
 
 IMPORT_HINT = "c2 --import MODULE"
@@ -22,8 +23,6 @@ IMPORT_HINT = "c2 --import MODULE"
 def check_env_id(env_id: str) -> None:
     """Raise ``ValueError`` unless ``env_id`` is a registered Gymnasium id, and, for Gymnasium's
     ``module:EnvId`` form, ``module`` is already imported (so ``gym.make`` imports nothing)."""
-    import c2envs  # noqa: F401  (the shipped env ids are registered ones)
-
     module, _, name = env_id.rpartition(":")
     if module and module not in sys.modules:
         raise ValueError(

@@ -238,3 +238,20 @@ def test_a_partial_run_is_consistent_so_far(sweep: tuple[Path, RunDirectory]) ->
     _drop_last_design(run)
     report = build_report(root)
     assert report.problems == [] and len(report.runs) == 1 and not report.runs[0].complete
+
+
+def test_outside_a_sweep_only_the_folder_parts_laid_out_as_env_method_seed_count(
+    made_sweep: Path, tmp_path: Path
+) -> None:
+    (run_dir,) = (made_sweep / "runs").glob("*/*/seed*")
+    for place in ("mine/seed0", "C2HalfCheetah-v0/c2/seed0", "any/c2/seed0", "hc-c2-0"):
+        shutil.copytree(run_dir, tmp_path / "ok" / place)
+    report = build_report(tmp_path / "ok")
+    assert [p.kind for p in report.problems] == ["duplicate"] * 4  # the same run four times
+    for place in ("C2Ant-v0/c2/seed0", "C2HalfCheetah-v0/random/seed0", "mine/seed1"):
+        shutil.copytree(run_dir, tmp_path / "bad" / place)
+    report = build_report(tmp_path / "bad")
+    assert sorted(p.path.parent.relative_to(tmp_path / "bad").as_posix()
+                  for p in report.problems if p.kind == "misplaced") == [
+        "C2Ant-v0/c2/seed0", "C2HalfCheetah-v0/random/seed0", "mine/seed1"
+    ]  # fmt: skip

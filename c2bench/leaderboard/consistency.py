@@ -47,7 +47,9 @@ from collections import defaultdict, namedtuple
 from pathlib import Path
 from typing import Any
 
-from c2algos.codesign import RunConfig
+import gymnasium as gym
+
+from c2algos.codesign import METHODS, RunConfig
 from c2algos.codesign.loop import eval_seeds
 from c2bench.leaderboard.experiment import Experiment, run_dir_for
 from c2bench.registries import check_env_id
@@ -127,10 +129,16 @@ def _place(run: _Run, root: Path, group: str, experiment: Experiment | None) -> 
                 )
             ]
         return []
-    # Elsewhere only a folder laid out as ENV/METHOD/seedS says what it holds.
+    # Elsewhere a folder says what it holds only in the parts laid out as ENV/METHOD/seedS: a
+    # seedS folder, under a registered method's name, under a registered env id's.
     parts = folder.parts[-3:]
-    expected = (config["env_id"], config["method"], f"seed{config['seed']}")
-    if len(parts) == 3 and _SEED_FOLDER.match(parts[2]) and parts != expected:
+    if len(parts) < 3 or not _SEED_FOLDER.match(parts[2]):
+        return []
+    env_folder, method_folder, seed_folder = parts
+    differ = seed_folder != f"seed{config['seed']}"
+    differ |= method_folder in METHODS and method_folder != config["method"]
+    differ |= env_folder in gym.registry and env_folder != config["env_id"]
+    if differ:
         return [
             (
                 "misplaced",
@@ -365,9 +373,7 @@ def design_space(env_id: str, env_kwargs: str) -> tuple[tuple[str, ...], list[fl
         ValueError: the env id is not registered (:func:`~c2bench.registries.check_env_id`) or
             the env does not build, or lacks the design contract.
     """
-    import gymnasium as gym
-
-    check_env_id(env_id)  # registers the C2 env ids, imports nothing the run names
+    check_env_id(env_id)  # imports nothing the run names
     try:
         env = gym.make(env_id, **json.loads(env_kwargs))
     except Exception as err:  # noqa: BLE001 - whatever the constructor raises, it does not build
