@@ -255,3 +255,13 @@ def test_outside_a_sweep_only_the_folder_parts_laid_out_as_env_method_seed_count
                   for p in report.problems if p.kind == "misplaced") == [
         "C2Ant-v0/c2/seed0", "C2HalfCheetah-v0/random/seed0", "mine/seed1"
     ]  # fmt: skip
+
+
+def test_a_key_the_run_predates_is_not_held_against_it(sweep: tuple[Path, RunDirectory]) -> None:
+    # An experiment file updated after the run may set a key that the run's code lacked: the
+    # run's config.json says nothing of it, so nothing disagrees (a legacy value would).
+    root, run = sweep
+    _edit_json("config.json", lambda c: c.pop("beta_rule"))(run)
+    _edit_experiment(lambda e: e["overrides"].update(beta_rule="paper"))(run)
+    report = build_report(root)
+    assert report.problems == [] and len(report.runs) == 1

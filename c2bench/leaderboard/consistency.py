@@ -91,14 +91,22 @@ def check_run(
     root: Path,
     group: str = "",
     experiment: Experiment | None = None,
+    recorded: dict[str, Any] | None = None,
 ) -> list[Finding]:
-    """Every disagreement between the run's place, its files (as read by ``directory``, the
-    config with the defaults of keys it predates) and ``experiment`` (see the table)."""
+    """Every disagreement between the run's place, its files (as read by ``directory``) and
+    ``experiment`` (see the table).
+
+    ``config`` has a value for every key (what the run did for a key it predates: its legacy
+    value, else its default; :func:`~c2algos.codesign.config.saved_values`); ``recorded``
+    (default ``config``) only those the run's files or a legacy value vouch for: the settings
+    compared with the experiment's, since an experiment file may set a key that the run's code
+    did not have.
+    """
     complete = summary is not None and summary.get("status") == "complete"
     run = _Run(directory, config, designs, episodes, summary, complete)
     return [
         *_place(run, Path(root), group, experiment),
-        *_plan(run, group, experiment),
+        *_plan(run, group, experiment, config if recorded is None else recorded),
         *_summary(run),
         *_iterations(run),
         *_evaluations(run),
@@ -154,7 +162,9 @@ def _profile_name(profile: str) -> str:
     return Path(profile).stem if profile.endswith(".toml") else profile
 
 
-def _plan(run: _Run, group_name: str, experiment: Experiment | None) -> list[Finding]:
+def _plan(
+    run: _Run, group_name: str, experiment: Experiment | None, recorded: dict[str, Any]
+) -> list[Finding]:
     if experiment is None:
         return []
     try:
@@ -175,9 +185,9 @@ def _plan(run: _Run, group_name: str, experiment: Experiment | None) -> list[Fin
         **group.config_overrides(config["method"]),
         "env_kwargs": group.env_kwargs,
     }
-    differ = [k for k, v in expected.items() if config.get(k) != v]
+    differ = [k for k, v in expected.items() if k in recorded and recorded[k] != v]
     if differ:
-        shown = ", ".join(f"{k} = {config.get(k)!r} (experiment: {expected[k]!r})" for k in differ)
+        shown = ", ".join(f"{k} = {recorded[k]!r} (experiment: {expected[k]!r})" for k in differ)
         found.append(("settings-differ", path, shown))
     return found
 

@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from c2algos.codesign import RunConfig
+from c2algos.codesign.config import saved_values
 from c2bench.leaderboard.consistency import KINDS, Finding, check_run
 from c2bench.leaderboard.experiment import EXPERIMENT_JSON, Experiment, run_dir_for
 from c2bench.rundir import RunDataError, RunDirectory, finite
@@ -192,9 +192,11 @@ def load_run(
     bad = _identity_problem(config)
     if bad:
         return None, [Problem("bad-config", directory.config, f"{bad}; left out")]
-    # As on resume, a RunConfig key added after the run was saved counts at its default, so
-    # neither the budget check nor the settings line mistakes a run's age for a difference.
-    config = {**RunConfig().to_dict(), **config}
+    # As on resume, a RunConfig key added after the run was saved counts as what that run did
+    # (its legacy value, else its default), so neither the budget check nor the settings line
+    # mistakes a run's age for a difference.
+    recorded = saved_values(config, defaults=False)  # what the run's files say it did
+    config = saved_values(config)
     bad = _schedule_problem(config)
     if bad:
         return None, [Problem("bad-config", directory.config, f"{bad}; left out")]
@@ -227,7 +229,7 @@ def load_run(
         root = Path(run_dir).parent if root is None else Path(root)
         found = check_run(
             directory, config, designs, episodes, summary,
-            root=root, group=group, experiment=experiment,
+            root=root, group=group, experiment=experiment, recorded=recorded,
         )  # fmt: skip
         problems = _capped(found)
     if problems:
