@@ -84,7 +84,7 @@ def export_dataset(run_dir: Path | str, out: Path | str, dataset_id: str | None 
         if iteration not in designs:
             raise RunDataError(
                 f"{rundir.root}: the checkpoint covers episodes of design iteration {iteration}, "
-                "which designs.jsonl does not record"
+                f"which {rundir.designs.name} does not record"
             )
         episodes.append(
             EpisodeBuffer(

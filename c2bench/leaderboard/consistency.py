@@ -200,7 +200,7 @@ def _summary(run: _Run) -> list[Finding]:
     path = run.directory.summary
     found = []
     differ = [
-        f"{k} = {summary[k]!r} (config.json: {config.get(k)!r})"
+        f"{k} = {summary[k]!r} ({run.directory.config.name}: {config.get(k)!r})"
         for k in ("env_id", "method", "seed", "profile")
         if k in summary and summary[k] != config.get(k)
     ]
@@ -211,7 +211,7 @@ def _summary(run: _Run) -> list[Finding]:
             (
                 "truncated-designs",
                 run.directory.designs,
-                f"{len(run.designs)} design iterations, but summary.json says complete and "
+                f"{len(run.designs)} design iterations, but {path.name} says complete and "
                 f"the config has {config['design_iterations']}",
             )
         )
@@ -242,7 +242,7 @@ def _best(run: _Run, best: dict[str, Any]) -> list[Finding]:
             (
                 "best-differs",
                 path,
-                f"best iteration {iteration!r}, designs.jsonl's best is {first_max} "
+                f"best iteration {iteration!r}, {run.directory.designs.name}'s best is {first_max} "
                 f"(eval return {returns[first_max]!r})",
             )
         ]
@@ -250,7 +250,11 @@ def _best(run: _Run, best: dict[str, Any]) -> list[Finding]:
     differ = [k for k in ("eval_return", "morph") if k in best and best[k] != record[k]]
     if differ:
         return [
-            ("best-differs", path, f"best {differ} differ from designs.jsonl line {first_max + 1}")
+            (
+                "best-differs",
+                path,
+                f"best {differ} differ from {run.directory.designs.name} line {first_max + 1}",
+            )
         ]
     return []
 
@@ -286,7 +290,7 @@ def _iterations(run: _Run) -> list[Finding]:
         if it < 0 or (it > len(designs) or (it == len(designs) and run.complete)):
             found.append(
                 ("episode-order", run.directory.episodes, f"line {n}: iteration {it}, but "
-                 f"designs.jsonl records {len(designs)} finished iteration(s)"
+                 f"{run.directory.designs.name} records {len(designs)} finished iteration(s)"
                  + (" of a complete run" if run.complete else ""))
             )  # fmt: skip
             break
@@ -334,7 +338,7 @@ def _steps(run: _Run) -> list[Finding]:
                 (
                     "steps-differ",
                     run.directory.designs,
-                    f"line {n}: env_steps = {record.get('env_steps')!r}, episodes.csv's "
+                    f"line {n}: env_steps = {record.get('env_steps')!r}, {run.directory.episodes.name}'s "
                     f"lengths sum to {steps} by then",
                 )
             ]
