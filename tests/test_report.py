@@ -376,7 +376,12 @@ def test_a_control_arm_joins_the_tables_of_the_group_it_repeats(tmp_path: Path) 
     )  # what sets the arm apart (a key a run predates counts at its default)
     arm = table.ablation.methods["change/c2"]
     assert arm.label == "Adaptive Term [change]" and arm.score == {0: 7.0, 1: 9.0}  # designs 1-2
-    assert [(c.a, c.b) for c in table.ablation.claims] == [("c2", "c2_no_copy")]  # base's own
+    # base's own claim, and the arm's with its c2 in base's place
+    claims = [(c.arm, c.a, c.b) for c in table.ablation.claims]
+    assert claims == [("", "c2", "c2_no_copy"), ("change", "change/c2", "c2_no_copy")]
+    sentence = ablation_sentence(table.ablation)
+    assert "Control arm `change`: Adaptive Term [change] (8.00) > No Copy (1.50)" in sentence
+    assert sentence.count("**the paper's claim does not appear**") == 2  # 1 of 3 each
     assert len(report.runs) == 6 and {r.method for r in report.runs} == {"c2", "c2_no_copy"}
 
 
@@ -887,3 +892,46 @@ def test_beta_over_initial_and_later_designs_per_arm(tmp_path: Path) -> None:
     assert "| mean, initial designs | mean, later designs |" in md
     assert "| official/c2 | 2 | 16 | 100 % | 0.075 | 0.100 | 0.050 |" in md  # 2 x 4 x 2
     assert "| p initial (Welch) |" in md
+
+
+def test_a_control_arm_is_checked_against_the_paper_among_its_own_methods(
+    tmp_path: Path,
+) -> None:
+    # The committed `tenth` runs of version 0.2.0 live in a control arm: its c2 and random are
+    # compared with the paper as `old/c2` vs `old/random`, beside the group's own pair.
+    write_experiment(
+        tmp_path,
+        {"name": "arms", "profile": "smoke", "envs": [HC], "seeds": 2,
+         "groups": {"new": {"methods": ["c2", "random"]},
+                    "old": {"methods": ["c2", "random"], "reference_group": "new"}}},
+    )  # fmt: skip
+    later = {("new", "c2"): [9.0, 10.0], ("new", "random"): [1.0, 2.0],
+             ("old", "c2"): [3.0, 5.0], ("old", "random"): [4.0, 4.5]}  # fmt: skip
+    for (group, method), values in later.items():
+        for seed, value in enumerate(values):
+            write_run(run_dir_for(tmp_path, group, HC, method, seed), HC, method, seed,
+                      [1.0 + seed, 2.0, value, value])  # fmt: skip
+    report = build_report(tmp_path)
+    assert report.problems == []
+    (table,) = report.tables
+    assert [c.arm for c in table.ordering_checks] == ["", "old"]
+    assert [(c.a, c.b) for c in table.paper_pairs] == [("c2", "random"), ("old/c2", "old/random")]
+    assert all(c.paper_p == PAPER_P_VALUES[HC][("c2", "random")] for c in table.paper_pairs)
+    p_new = sps.ttest_ind(later[("new", "c2")], later[("new", "random")], equal_var=False).pvalue
+    p_old = sps.ttest_ind(later[("old", "c2")], later[("old", "random")], equal_var=False).pvalue
+    sentence = ordering_sentence(table)
+    assert "**The paper's ordering c2 > random appears** " in sentence
+    assert f"c2 vs random: c2 > random appears (p = {p_new:.4f})" in sentence
+    assert (
+        "Control arm `old`: **The paper's ordering old/c2 > old/random does not appear**"
+        in sentence
+    )
+    assert f"reversed order (old/random > old/c2), not significant (p = {p_old:.4f})" in sentence
+    comparisons = {(c.a, c.b): c.paper_p_value for c in table.comparisons}
+    assert comparisons[("c2", "random")] == comparisons[("old/c2", "old/random")] is not None
+    assert comparisons[("old/c2", "c2")] is None  # across arms the paper's p does not apply
+    write_report(tmp_path, plots=False)
+    md = (tmp_path / "LEADERBOARD.md").read_text()
+    assert "| Proposed method (`c2`), ours (n=2) |" in md
+    assert "| Proposed method (`old/c2`), ours (n=2) |" in md
+    assert "old/c2 4.00 (2 seeds) vs old/random 4.25 (2 seeds): reversed order" in md

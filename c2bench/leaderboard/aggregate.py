@@ -194,6 +194,7 @@ class OrderingCheck:
     ours: list[str]
     means: dict[str, float]
     pairs: list[PairCheck]
+    arm: str = ""  # the control arm whose methods these are ("": the group's own)
 
     @property
     def appears(self) -> bool:
@@ -269,13 +270,15 @@ class ProbeStats:
 
 @dataclass
 class ClaimCheck:
-    """One "a beats b" of the paper's reading, on per-seed means."""
+    """One "a beats b" of the paper's reading, on per-seed means (``arm``: a control arm's
+    check, its method in place of the group's, ``""``: the group's own)."""
 
     a: str
     b: str
     mean_a: float | None
     mean_b: float | None
     p_value: float | None
+    arm: str = ""
 
     @property
     def holds(self) -> bool | None:
@@ -325,7 +328,7 @@ class Table:
     methods: dict[str, MethodStats]
     comparisons: list[Comparison]
     ordering: list[str]
-    ordering_check: OrderingCheck | None  # None: an ablation, or fewer than 2 paper methods
+    ordering_checks: list[OrderingCheck]  # the group's and each arm's; none for an ablation
     initial_matches: list[InitialMatch]
     budget_matched: BudgetMatched | None
     betas: dict[str, BetaStats]
@@ -402,8 +405,15 @@ def _paper_p_value(env_id: str, a: str, b: str) -> float | None:
     return table.get((a, b), table.get((b, a)))
 
 
+def arm_of(method: str) -> tuple[str, str]:
+    """``(ARM, METHOD)`` of a control arm's ``ARM/METHOD``; ``("", METHOD)`` of a group's own."""
+    arm, _, base = method.rpartition("/")
+    return arm, base
+
+
 def pair_check(env_id: str, a: str, b: str, per_seed: dict[str, dict[int, float]]) -> PairCheck:
-    """``a`` against ``b`` on their per-seed means ``per_seed[method]`` (both non-empty)."""
+    """``a`` against ``b`` on their per-seed means ``per_seed[method]`` (both non-empty); the
+    paper's p is that of the methods the names stand for (a control arm's ``ARM/c2``: c2)."""
     x, y = list(per_seed[a].values()), list(per_seed[b].values())
     return PairCheck(
         a,
@@ -413,37 +423,65 @@ def pair_check(env_id: str, a: str, b: str, per_seed: dict[str, dict[int, float]
         n_a=len(x),
         n_b=len(y),
         p=welch_pvalue(x, y),
-        paper_p=_paper_p_value(env_id, a, b),
+        paper_p=_arm_paper_p(env_id, a, b),
     )
+
+
+def _arm_paper_p(env_id: str, a: str, b: str) -> float | None:
+    """The paper's p of two methods of the same arm (or both the group's own)."""
+    (arm_a, base_a), (arm_b, base_b) = arm_of(a), arm_of(b)
+    return _paper_p_value(env_id, base_a, base_b) if arm_a == arm_b else None
 
 
 def _later(methods: dict[str, MethodStats]) -> dict[str, dict[int, float]]:
     return {m: s.later_means for m, s in methods.items() if s.later_means}
 
 
-def ordering_check(env_id: str, methods: dict[str, MethodStats]) -> OrderingCheck | None:
+def _arms(methods: dict[str, MethodStats]) -> list[str]:
+    """The group's own methods (``""``) and each control arm, in the table's order."""
+    return list(dict.fromkeys(arm_of(m)[0] for m in methods))
+
+
+def _in_arm(arm: str, method: str) -> str:
+    return f"{arm}/{method}" if arm else method
+
+
+def ordering_checks(env_id: str, methods: dict[str, MethodStats]) -> list[OrderingCheck]:
     """The paper's ordering of the methods we have (with later iterations) against ours, with
-    each consecutive pair tested; ``None`` for fewer than two of them."""
+    each consecutive pair tested: one check for the group's own methods and one for each
+    control arm (its ``ARM/METHOD`` among themselves) with at least two of them."""
     later = _later(methods)
-    paper = [m for m in paper_ordering(env_id) if m in later]
-    if len(paper) < 2:
-        return None
-    means = {m: float(np.mean(list(later[m].values()))) for m in paper}
-    return OrderingCheck(
-        paper=paper,
-        ours=sorted(paper, key=means.__getitem__, reverse=True),
-        means=means,
-        pairs=[pair_check(env_id, a, b, later) for a, b in zip(paper, paper[1:], strict=False)],
-    )
+    checks = []
+    for arm in _arms(methods):
+        paper = [_in_arm(arm, m) for m in paper_ordering(env_id) if _in_arm(arm, m) in later]
+        if len(paper) < 2:
+            continue
+        means = {m: float(np.mean(list(later[m].values()))) for m in paper}
+        pairs = zip(paper, paper[1:], strict=False)
+        checks.append(
+            OrderingCheck(
+                paper=paper,
+                ours=sorted(paper, key=means.__getitem__, reverse=True),
+                means=means,
+                pairs=[pair_check(env_id, a, b, later) for a, b in pairs],
+                arm=arm,
+            )
+        )
+    return checks
 
 
 def paper_pairs(env_id: str, methods: dict[str, MethodStats]) -> list[PairCheck]:
     """The pairs the paper tests (:data:`PAPER_COMPARISONS`) of which we have both methods'
-    later iterations, the paper's better one first."""
+    later iterations, the paper's better one first; within the group and within each arm."""
     later = _later(methods)
     rank = {m: i for i, m in enumerate(paper_ordering(env_id))}
     pairs = [sorted(pair, key=rank.__getitem__) for pair in PAPER_COMPARISONS]
-    return [pair_check(env_id, a, b, later) for a, b in pairs if a in later and b in later]
+    return [
+        pair_check(env_id, _in_arm(arm, a), _in_arm(arm, b), later)
+        for a, b in pairs
+        for arm in _arms(methods)
+        if _in_arm(arm, a) in later and _in_arm(arm, b) in later
+    ]
 
 
 def paper_means(methods: dict[str, MethodStats]) -> dict[str, Cell]:
@@ -662,18 +700,23 @@ def ablation_stats(kind: str, methods: dict[str, MethodStats]) -> AblationStats:
     order = [m for m in spec.labels if m in methods] + [m for m in methods if m not in spec.labels]
     stats = {m: _ablation_method(methods[m], spec, read) for m in order}
     claims = []
-    for a, b in spec.claims:
-        if a in stats and b in stats:
-            sa, sb = stats[a].score, stats[b].score
-            claims.append(
-                ClaimCheck(
-                    a,
-                    b,
-                    float(np.mean(list(sa.values()))) if sa else None,
-                    float(np.mean(list(sb.values()))) if sb else None,
-                    welch_pvalue(list(sa.values()), list(sb.values())),
+    for arm in _arms(methods):
+        for a, b in spec.claims:
+            # A control arm repeats the group with one change: its method stands in for the
+            # group's where it has one, and a claim is the arm's if it involves one of them.
+            ma, mb = (_in_arm(arm, m) if _in_arm(arm, m) in stats else m for m in (a, b))
+            if ma in stats and mb in stats and (not arm or arm in (arm_of(ma)[0], arm_of(mb)[0])):
+                sa, sb = stats[ma].score, stats[mb].score
+                claims.append(
+                    ClaimCheck(
+                        ma,
+                        mb,
+                        float(np.mean(list(sa.values()))) if sa else None,
+                        float(np.mean(list(sb.values()))) if sb else None,
+                        welch_pvalue(list(sa.values()), list(sb.values())),
+                        arm=arm,
+                    )
                 )
-            )
     return AblationStats(kind, spec, iterations, read, designs, stats, claims)
 
 
@@ -798,7 +841,7 @@ def build_table(
             b,
             p_later=_welch(methods[a].later_means, methods[b].later_means),
             p_all=_welch(methods[a].seed_means, methods[b].seed_means),
-            paper_p_value=None if ablation else _paper_p_value(env_id, a, b),
+            paper_p_value=None if ablation else _arm_paper_p(env_id, a, b),
             p_initial=_welch(methods[a].initial_means, methods[b].initial_means),
         )
         for a, b in pairs
@@ -818,7 +861,7 @@ def build_table(
         methods=methods,
         comparisons=comparisons,
         ordering=sorted(rank, key=rank.__getitem__, reverse=True),
-        ordering_check=ordering_check(env_id, methods) if paper else None,
+        ordering_checks=ordering_checks(env_id, methods) if paper else [],
         initial_matches=[] if ablation else initial_matches(methods),
         # With a fixed design sequence no method chooses designs: nothing to budget-match.
         budget_matched=None if ablation else budget_matched(methods),

@@ -20,11 +20,14 @@ from c2bench.leaderboard.aggregate import (
     SIGNIFICANT,
     AblationStats,
     Cell,
+    ClaimCheck,
     MethodStats,
+    OrderingCheck,
     PairCheck,
     Report,
     RunRecord,
     Table,
+    arm_of,
     cell,
     relative,
 )
@@ -125,17 +128,21 @@ def pair_verdict(c: PairCheck) -> str:
 
 def ordering_sentence(table: Table) -> str:
     """Whether the paper's ordering of its table's methods appears on our later iterations,
-    pair by pair (empty for an ablation, which is not the table's protocol)."""
+    pair by pair, for the group's methods and each control arm's (empty for an ablation,
+    which is not the table's protocol)."""
     if table.ablation is not None:
         return ""
     if table.env_id not in PAPER_TABLE:
         return "The paper reports no results for this env."
-    check = table.ordering_check
-    if check is None:
+    if not table.ordering_checks:
         return (
             "Fewer than two of the paper's table methods have later (optimized) design "
             "iterations here, so there is no ordering to compare with the paper's."
         )
+    return " ".join(_ordering_check_sentence(table, check) for check in table.ordering_checks)
+
+
+def _ordering_check_sentence(table: Table, check: OrderingCheck) -> str:
     claim = " > ".join(check.paper)
     observed = " > ".join(f"{m} ({check.means[m]:.2f})" for m in check.ours)
     if check.appears:
@@ -144,6 +151,8 @@ def ordering_sentence(table: Table) -> str:
         head = f"**The paper's ordering {claim}: same order, not significant**"
     else:
         head = f"**The paper's ordering {claim} does not appear**"
+    if check.arm:
+        head = f"Control arm `{check.arm}`: {head}"
     seeds = ", ".join(f"{m} {table.methods[m].n_seeds}" for m in check.paper)
     pairs = "; ".join(f"{c.a} vs {c.b}: {pair_verdict(c)}" for c in check.pairs)
     significant = sum(c.significant for c in check.pairs)
@@ -181,11 +190,11 @@ def ablation_quantity(ablation: AblationStats) -> str:
 
 
 def ablation_sentence(ablation: AblationStats) -> str:
-    """The paper's reading of its figure, and whether our runs show it."""
+    """The paper's reading of its figure, and whether our runs show it (for the group's
+    methods and, where it has control arms, for each arm's methods in their place)."""
     spec = ablation.spec
-    label = {m: s.label for m, s in ablation.methods.items()}
-    checks = [c for c in ablation.claims if c.holds is not None]
     head = f"The paper: {spec.text}. Checked on {ablation_quantity(ablation)} (per seed):"
+    checks = [c for c in ablation.claims if c.holds is not None]
     if not checks:
         scored = any(s.score for s in ablation.methods.values())
         missing = (
@@ -194,6 +203,14 @@ def ablation_sentence(ablation: AblationStats) -> str:
             else " too few methods or iterations to compare"
         )
         return f"{head}{missing}."
+    arms = list(dict.fromkeys(c.arm for c in checks))
+    verdicts = [_claims_verdict(ablation, [c for c in checks if c.arm == arm]) for arm in arms]
+    return f"{head} {' '.join(verdicts)}"
+
+
+def _claims_verdict(ablation: AblationStats, checks: list[ClaimCheck]) -> str:
+    spec = ablation.spec
+    label = {m: s.label for m, s in ablation.methods.items()}
     parts = [
         f"{label[c.a]} ({c.mean_a:.2f}) {'>' if c.holds else '<='} {label[c.b]} "
         f"({c.mean_b:.2f}), Welch p = {format_p(c.p_value)}"
@@ -216,7 +233,8 @@ def ablation_sentence(ablation: AblationStats) -> str:
             f"**the paper's claim does not appear** ({held} of {len(spec.claims)} of its "
             f"comparisons hold{missing})"
         )
-    return f"{head} {'; '.join(parts)}: {verdict}."
+    arm = f"Control arm `{checks[0].arm}`: " if checks[0].arm else ""
+    return f"{arm}{'; '.join(parts)}: {verdict}."
 
 
 def _fmt(c: Cell | None, n_seeds: int | None = None) -> str:
@@ -462,10 +480,11 @@ def _paper_section(table: Table) -> list[str]:
         name = f"{PAPER_METHOD_NAMES[m]} (`{m}`)"
         cells = (_fmt(Cell(a, b, 0)) for a, b in zip(r.means, r.stds, strict=True))  # n unstated
         rows.append([f"{name}, paper", *cells, f"{r.mean:.2f}"])
-        if m in table.methods:
-            s = table.methods[m]
-            ours = [_fmt(s.cells.get(k), s.n_seeds) for k in columns]
-            rows.append([f"{name}, ours (n={s.n_seeds})", *ours, _fmt(table.paper_means.get(m))])
+        for method, s in table.methods.items():  # ours, and each control arm's
+            if arm_of(method)[1] == m:
+                label = f"{PAPER_METHOD_NAMES[m]} (`{method}`), ours (n={s.n_seeds})"
+                ours = [_fmt(s.cells.get(k), s.n_seeds) for k in columns]
+                rows.append([label, *ours, _fmt(table.paper_means.get(method))])
     ours_last = max(len(s.cells) for s in table.methods.values()) - 1
     reach = [k + 1 for k in columns if k <= ours_last]
     short = (
@@ -487,7 +506,7 @@ def _paper_section(table: Table) -> list[str]:
     bullets = []
     for a, b in PAPER_COMPARISONS:
         paper_p = format_p(PAPER_P_VALUES[env_id][(a, b)])
-        ours = next((c for c in table.paper_pairs if {c.a, c.b} == {a, b}), None)
+        ours = [c for c in table.paper_pairs if {arm_of(c.a)[1], arm_of(c.b)[1]} == {a, b}]
         first, second = sorted((a, b), key=paper_ordering(env_id).index)
         said = (
             f"{first} > {second} (p = {paper_p})"
@@ -495,12 +514,16 @@ def _paper_section(table: Table) -> list[str]:
             else f"no significant difference (p = {paper_p})"
         )
         text = f"- {PAPER_METHOD_NAMES[a]} vs {PAPER_METHOD_NAMES[b]}: the paper finds {said}; "
-        if ours is None:
+        if not ours:
             text += "we have no later iterations of both methods here."
         else:
             text += (
-                f"ours on the later iterations {first} {ours.mean_a:.2f} ({ours.n_a} seeds) vs "
-                f"{second} {ours.mean_b:.2f} ({ours.n_b} seeds): {pair_verdict(ours)}."
+                "; ".join(
+                    f"ours on the later iterations {c.a} {c.mean_a:.2f} ({c.n_a} seeds) vs "
+                    f"{c.b} {c.mean_b:.2f} ({c.n_b} seeds): {pair_verdict(c)}"
+                    for c in ours
+                )
+                + "."
             )
         bullets.append(text)
     lines += [
