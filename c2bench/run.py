@@ -2,8 +2,10 @@
 
 :class:`CoDesignRun` holds the directory's lock for the run's life, writes every finished
 episode (its transitions, its table row, a checkpoint) and design iteration, and on resume
-restores exactly what the newest good checkpoint covers. SIGINT and SIGTERM stop the run at
-the next safe point (after the episode's checkpoint) and raise :class:`Interrupted`.
+restores exactly what the newest good checkpoint covers, after checking everything it relies
+on (a refused resume changes nothing; a refused start leaves no files). SIGINT and SIGTERM
+stop the run at the next safe point (after the episode's checkpoint) and raise
+:class:`Interrupted`.
 """
 
 from __future__ import annotations
@@ -38,12 +40,14 @@ class CoDesignRun:
         progress: show a progress bar.
 
     Raises:
-        ValueError: invalid config, env or designs (nothing is written), or ``out_dir`` holds
-            another run's config.
+        ValueError: invalid config, env, designs or device (nothing is written), or
+            ``out_dir`` holds another run's config.
         FileExistsError: ``out_dir`` holds a run and ``resume`` is false.
         FileNotFoundError: ``resume`` without a run in ``out_dir``.
         RunLockedError: another process runs ``out_dir``.
-        RunDataError: the directory is damaged beyond what a checkpoint can restore.
+        RunDataError: the directory is damaged beyond what a checkpoint can restore, its
+            checkpoint belongs to another run, or one of its paths leads outside it (nothing
+            is changed).
     """
 
     def __init__(
@@ -135,7 +139,7 @@ class CoDesignRun:
             ValueError: the directory holds another run's config.
             RunDataError: naming what fails.
         """
-        # Through RunConfig: a key added since that run began counts at its default.
+        # A key added since that run began counts as what that run did (RunConfig.from_saved).
         theirs = RunConfig.from_saved(self.dir.read_config()).to_dict()
         mine = self.config.to_dict()
         differing = sorted(

@@ -189,14 +189,16 @@ class RunDirectory:
 
     # ------------------------------------------------------------------ names
     def policy_path(self, iteration: int) -> Path:
-        return self.policies / f"iteration-{iteration:03d}.zip"
+        """An iteration's policy zip (checked to lie inside the run directory)."""
+        return self._inside(self.policies / f"iteration-{iteration:03d}.zip")
 
     def best_design_path(self, suffix: str) -> Path:
         """Where the best design is exported (``suffix``: the env's, ``.xml`` or ``.urdf``)."""
         return self._inside(self.root / f"best_design{suffix}")
 
     def chunk_path(self, iteration: int, episode: int) -> Path:
-        return self.chunks / f"it{iteration:04d}_ep{episode:05d}.npz"
+        """An episode's transitions file (checked to lie inside the run directory)."""
+        return self._inside(self.chunks / f"it{iteration:04d}_ep{episode:05d}.npz")
 
     @staticmethod
     def chunk_key(name: str) -> tuple[int, int]:
@@ -475,7 +477,7 @@ class RunDirectory:
         """Write an iteration's policy with ``save(path)`` (SB3's ``model.save``) through a temp
         file and a rename, copy it to ``best_individual.zip`` when ``best``; returns its
         path relative to the run directory (what ``designs.jsonl`` records)."""
-        policy = self._inside(self.policy_path(iteration))
+        policy = self.policy_path(iteration)
         policy.parent.mkdir(exist_ok=True)
         tmp = policy.with_name(f".{policy.name}.tmp")
         save(tmp)
@@ -487,7 +489,7 @@ class RunDirectory:
     def restore_best_policy(self, iteration: int) -> None:
         """Recreate a deleted ``best_individual.zip`` from its iteration's policy."""
         if not self._inside(self.best_policy).exists():
-            policy = self._inside(self.policy_path(iteration))
+            policy = self.policy_path(iteration)
             atomic_write_bytes(self.best_policy, policy.read_bytes())
 
     # ------------------------------------------------------------------ transitions
@@ -496,7 +498,7 @@ class RunDirectory:
         buffer = io.BytesIO()
         np.savez(buffer, **chunk)
         data = buffer.getvalue()
-        atomic_write_bytes(self._inside(self.chunk_path(iteration, episode)), data)
+        atomic_write_bytes(self.chunk_path(iteration, episode), data)
         return _sha256(data)
 
     def remove_stale_chunks(self, manifest: dict[str, str]) -> None:
@@ -617,7 +619,7 @@ class RunDirectory:
         )
         for n, record in enumerate(designs, start=1):
             policy = self.policy_path(record["iteration"])
-            if not self._inside(policy).is_file():
+            if not policy.is_file():
                 raise RunDataError(
                     f"{policy}: missing (the policy of {self.designs.name} line {n}); it "
                     "cannot be recreated: restore it, or start the run again in another folder"

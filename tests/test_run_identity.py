@@ -225,6 +225,10 @@ def test_every_reader_refuses_a_path_that_leaves_the_run(tmp_path):
         rundir.read_summary()
     with pytest.raises(RunDataError, match="summary.json leads outside"):
         rundir.check_contained()
+    (tmp_path / "policies").mkdir()
+    rundir.policies.symlink_to(tmp_path / "policies")  # c2 eval reads its zips through this
+    with pytest.raises(RunDataError, match="iteration-000.zip leads outside"):
+        rundir.policy_path(0)
     inside = tmp_path / "run" / "real.json"
     inside.write_text("{}")
     rundir.summary.unlink()
