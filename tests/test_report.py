@@ -31,6 +31,7 @@ from c2bench.leaderboard.render import (
     ablation_sentence,
     initial_note,
     ordering_sentence,
+    render_markdown,
     settings_lines,
 )
 from c2bench.leaderboard.report import ReportProblems, write_report
@@ -935,3 +936,25 @@ def test_a_control_arm_is_checked_against_the_paper_among_its_own_methods(
     assert "| Proposed method (`c2`), ours (n=2) |" in md
     assert "| Proposed method (`old/c2`), ours (n=2) |" in md
     assert "old/c2 4.00 (2 seeds) vs old/random 4.25 (2 seeds): reversed order" in md
+
+
+# ----------------------------------------------------------------------------- committed reports
+REPO = Path(__file__).resolve().parents[1]
+COMMITTED = sorted(p.parent.name for p in (REPO / "benchmarks/results").glob("*/LEADERBOARD.md"))
+
+
+@pytest.mark.parametrize("name", COMMITTED)
+def test_the_committed_reports_regenerate(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each committed LEADERBOARD.md is what `c2 bench report benchmarks/results/NAME
+    --complete-only` writes today, but for the time it was generated (so a change of the
+    report's code regenerates them, and a clone reproduces them)."""
+    monkeypatch.chdir(REPO)
+    root = Path("benchmarks/results") / name
+    report = build_report(root, complete_only=True)
+    images = {
+        t.slug: [p for p in (root / "plots").glob("*.png") if p.stem.split("_", 1)[1] == t.slug]
+        for t in report.tables
+    }
+    committed = (root / "LEADERBOARD.md").read_text()
+    report.generated = committed.split("Generated ", 1)[1].split(" ", 1)[0]
+    assert render_markdown(report, images) == committed
