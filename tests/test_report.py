@@ -958,3 +958,26 @@ def test_the_committed_reports_regenerate(name: str, monkeypatch: pytest.MonkeyP
     committed = (root / "LEADERBOARD.md").read_text()
     report.generated = committed.split("Generated ", 1)[1].split(" ", 1)[0]
     assert render_markdown(report, images) == committed
+
+
+def test_a_pair_the_paper_found_no_difference_in_claims_no_order(tmp_path: Path) -> None:
+    # Ours: c2 > coadapt_tb > coadapt_sp ~ coadapt_tp > random, every claimed step far apart;
+    # coadapt_sp a little above coadapt_tp, which the paper found no different (p = 0.1968).
+    levels = {"coadapt_sp": 101.0, "coadapt_tp": 100.0, "coadapt_tb": 300.0, "c2": 400.0,
+              "random": 0.0}  # fmt: skip
+    for method, level in levels.items():
+        for seed in range(3):
+            write_run(tmp_path / f"{method}{seed}", HC, method, seed,
+                      [level + 10 * seed + i for i in range(6)])  # fmt: skip
+    (table,) = build_report(tmp_path).tables
+    (check,) = table.ordering_checks
+    assert check.ours != check.paper  # sp above tp, the paper's means the other way round
+    assert [(c.a, c.b) for c in check.claimed] == [
+        ("c2", "coadapt_tb"), ("coadapt_tb", "coadapt_tp"), ("coadapt_sp", "random")
+    ]  # fmt: skip
+    assert check.appears
+    sentence = ordering_sentence(table)
+    assert sentence.startswith(
+        "**The paper's ordering c2 > coadapt_tb > coadapt_tp > coadapt_sp > random appears**"
+    )
+    assert "coadapt_tp vs coadapt_sp: no significant difference, as in the paper" in sentence

@@ -188,7 +188,12 @@ class PairCheck:
 @dataclass
 class OrderingCheck:
     """The paper's ordering of its table's methods (best first, those we have) against ours
-    on the later iterations; ``pairs``: each consecutive pair of the paper's ordering."""
+    on the later iterations; ``pairs``: each consecutive pair of the paper's ordering.
+
+    A pair the paper's own test found no difference in (Coadapt_SP vs Coadapt_TP: "the
+    results are independent of the algorithm choice") claims no order: it keeps the ordering
+    unless we find it significantly reversed. Every other pair must appear (the paper's order
+    at p < 0.05) for the ordering to appear."""
 
     paper: list[str]
     ours: list[str]
@@ -197,8 +202,21 @@ class OrderingCheck:
     arm: str = ""  # the control arm whose methods these are ("": the group's own)
 
     @property
+    def claimed(self) -> list[PairCheck]:
+        """The pairs whose order the paper claims (all but those it found no difference in)."""
+        return [pair for pair in self.pairs if pair.paper_differs is not False]
+
+    @property
+    def same_order(self) -> bool:
+        """Every claimed pair in the paper's order, no other pair significantly reversed."""
+        return all(
+            pair.same_order if pair in self.claimed else pair.same_order or not pair.significant
+            for pair in self.pairs
+        )
+
+    @property
     def appears(self) -> bool:
-        return all(pair.appears for pair in self.pairs)
+        return self.same_order and all(pair.appears for pair in self.claimed)
 
 
 @dataclass

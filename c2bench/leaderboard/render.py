@@ -147,7 +147,7 @@ def _ordering_check_sentence(table: Table, check: OrderingCheck) -> str:
     observed = " > ".join(f"{m} ({check.means[m]:.2f})" for m in check.ours)
     if check.appears:
         head = f"**The paper's ordering {claim} appears**"
-    elif check.ours == check.paper:
+    elif check.same_order:
         head = f"**The paper's ordering {claim}: same order, not significant**"
     else:
         head = f"**The paper's ordering {claim} does not appear**"
