@@ -160,7 +160,7 @@ def evaluate_run(
     try:
         try:
             model = load_policy(rundir, config, record, env)
-            env.unwrapped.set_morph(list(record["morph"].values()))
+            env.unwrapped.set_morph(_design_of(rundir, record, env))
             if folder is not None:
                 env = gym.wrappers.RecordVideo(
                     env, str(folder), episode_trigger=lambda _: True, name_prefix="episode"
@@ -173,6 +173,19 @@ def evaluate_run(
         if folder is not None:
             shutil.rmtree(folder, ignore_errors=True)
     return {"record": record, "seeds": seeds, "returns": returns, "videos": videos}
+
+
+def _design_of(rundir: RunDirectory, record: dict[str, Any], env: gym.Env) -> list[float]:
+    """The record's design in the env's coordinate order; it must name exactly those."""
+    names = list(env.unwrapped.morph_names)
+    morph = record["morph"]
+    if not isinstance(morph, dict) or set(morph) != set(names):
+        shown = sorted(morph) if isinstance(morph, dict) else repr(morph)
+        raise RunDataError(
+            f"{rundir.designs}: iteration {record['iteration']}: design coordinates {shown}, "
+            f"the env's are {names}"
+        )
+    return [morph[name] for name in names]
 
 
 def _move_videos(folder: Path, video: Path) -> list[Path]:

@@ -157,6 +157,17 @@ def test_an_unregistered_method_or_env_is_a_clear_error(run: RunDirectory, capsy
     assert "env_id 'Nonesuch-v0' is not a registered env id" in capsys.readouterr().err
 
 
+def test_a_design_with_other_coordinates_is_a_clear_error(run: RunDirectory, capsys) -> None:
+    def rename(record: dict) -> None:
+        record["morph"] = {f"other_{name}": value for name, value in record["morph"].items()}
+
+    _edit_lines(run.designs, rename)
+    assert c2_main(["eval", str(run.root), "--design", "0"]) == 2
+    err = capsys.readouterr().err
+    assert "designs.jsonl: iteration 0: design coordinates ['other_back_foot'," in err
+    assert "the env's are ['back_thigh', 'back_shin'," in err
+
+
 def test_weights_that_do_not_fit_the_config_are_a_clear_error(run: RunDirectory, capsys) -> None:
     run.write_config({**run.read_config(), "net_arch": [32, 32]})
     assert c2_main(["eval", str(run.root), "--design", "1"]) == 2
