@@ -25,7 +25,8 @@ actor_squash='"inward"'`` 3 of 6 after 4 episodes (mean 4154 against that env's 
 and after 8 (4313), 6 of 6 after 16 (6100). Adding ``--override actor_output_init=3e-3
 --override beta_init=4 --override beta_max=4`` (a new actor at the walk, and a BC weight that
 holds the individual near it): 6 of 6 after 4 episodes on seeds 0-5 (mean 6694) and on seeds
-6-11 (7098). The env's docstring (Action Space) has the reading. Public API only.
+6-11 (7098). ``benchmarks/results/quadruped_fidelity/README.md`` has the reading. Public API
+only.
 """
 
 from __future__ import annotations

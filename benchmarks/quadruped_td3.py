@@ -2,8 +2,7 @@
 
 Usage: ``python benchmarks/quadruped_td3.py [--steps 15000] [--seeds 0 1 2] [--morph ...]
 [--env-kwargs '{"normalize_joint_velocities": true}'] [--actor-squash inward]
-[--noise normal|ou|held --noise-sigma 0.1 --noise-hold 20] [--smoothness 1.0]
-[--eval-at 15000 ...] [--reference RETURN] [--save-dir DIR]``, or
+[--noise normal|ou --noise-sigma 0.1 --noise-hold 20] [--eval-at 15000 ...] [--reference RETURN] [--save-dir DIR]``, or
 ``--neighbourhood '[[a0, a1, a2, a3], ...]'``
 
 Trains stable-baselines3 TD3 (one torch thread, [256, 256] nets, 1000 random warm-up steps,
@@ -16,14 +15,11 @@ gait is shown too. Returns use the env's default reward; x is the distance walke
 (m). For the policies it prints how constant their actions are (a good gait is a constant
 action; TD3's actor tends to jitter or saturate).
 
-Options for the diagnosis: ``--noise ou`` / ``held`` (exploration noise correlated over
+Options for the diagnosis: ``--noise ou`` (exploration noise correlated over
 ``--noise-hold`` steps, stationary std ``--noise-sigma``); ``--actor-squash inward`` (the
 actor's ``tanh`` passes gradients that pull a saturated output back into the box
 unattenuated: :class:`c2algos.squash.InwardTanh`, the ``actor_squash`` option of
-c2algos' TD3 family, swapped into stock TD3 here); ``--smoothness LAMBDA`` (the temporal
-smoothness term of CAPS, Mysore et al. 2021: the actor minimises ``-Q1(s, pi(s)) / mean|Q1|
-+ LAMBDA * ||pi(s) - pi(s')||``, with c2algos' TD3, which is SB3's with the same defaults);
-``--neighbourhood`` (no training: how sharp the return's peak is around each given constant
+c2algos' TD3 family, swapped into stock TD3 here); ``--neighbourhood`` (no training: how sharp the return's peak is around each given constant
 action; held perturbations of sd 0.1, each for one episode); ``--eval-at`` (also evaluate
 after these step counts of the same run); the env's observation options through
 ``--env-kwargs``.
@@ -33,11 +29,12 @@ Findings (default design, 15k steps, best constant action 7950, walk 4026): stoc
 actions is 0 at the median step, so the actor stops following the critic; 84 % of its input
 sensitivity comes from the unscaled hip velocities). ``--env-kwargs
 '{"normalize_joint_velocities": true}' --actor-squash inward`` is the best setting found:
-7246 / 6341 / 6841, still below the best constant action; with ``--smoothness 1`` on top, each
-actor is one constant action, 6987 / 7312 / 7333, at gaits whose neighbourhood is broad, while
-the best constant action is a narrow peak (``--neighbourhood``: held perturbations of sd 0.1 keep
-47 % of its return, 66-70 % of the TD3 gaits'). The numbers and what did not help are in the
-env's docstring (Action Space).
+7246 / 6341 / 6841, still below the best constant action, which is a narrow peak
+(``--neighbourhood``: held perturbations of sd 0.1 keep 47 % of its return, 66-70 % of the TD3
+gaits'). The numbers and what did not help are in
+``benchmarks/results/quadruped_fidelity/README.md``. The CAPS smoothness term (``--smoothness``)
+and the held exploration noise (``--noise held``) measured there were removed from the script
+(they are in its version of commit 81d1247).
 """
 
 from __future__ import annotations
@@ -57,66 +54,15 @@ from stable_baselines3.common.noise import (
 )
 
 import c2envs  # noqa: F401  (registers the ids)
-from c2algos import TD3
 from c2algos.squash import InwardTanh
-from c2algos.td3 import ActorLoss
 from c2envs.quadruped import GAITS
 
 ENV_ID = "C2Quadruped-v0"
 
 
-class HeldActionNoise(ActionNoise):
-    """Gaussian noise drawn anew every ``hold`` steps and held in between (and at episode
-    starts): exploration that lasts long enough for the CPG to walk the perturbed gait."""
-
-    def __init__(self, sigma: np.ndarray, hold: int, seed: int | None = None) -> None:
-        super().__init__()
-        self._sigma, self._hold = np.asarray(sigma, dtype=np.float64), int(hold)
-        self._rng = np.random.default_rng(seed)
-        self.reset()
-
-    def reset(self) -> None:
-        self._count = 0
-
-    def __call__(self) -> np.ndarray:
-        if self._count % self._hold == 0:
-            self._value = self._rng.normal(0.0, self._sigma)
-        self._count += 1
-        return self._value
-
-
-class SmoothTD3(TD3):
-    """TD3 whose actor also pays for changing its action from one state to the next (CAPS's
-    temporal term, ``smoothness * ||pi(s) - pi(s')||``); the Q term is divided by ``mean|Q1|``
-    (as in TD3+BC) so that ``smoothness`` means the same at any return scale."""
-
-    def __init__(self, *args, smoothness: float, **kwargs) -> None:
-        self.smoothness = smoothness
-        super().__init__(*args, **kwargs)
-
-    def _setup_model(self) -> None:
-        super()._setup_model()
-        # The actor loss sees only the batch's states: keep the batch the step sampled, whose
-        # next states the smoothness term needs.
-        sample = self.replay_buffer.sample
-
-        def sample_and_keep(*args, **kwargs):
-            self._batch = sample(*args, **kwargs)
-            return self._batch
-
-        self.replay_buffer.sample = sample_and_keep  # type: ignore[method-assign]
-
-    def actor_loss(self, observations, actions, q_data=None) -> ActorLoss:
-        pi = self.actor(observations)
-        q = self.critic.q1_forward(observations, pi)
-        change = (pi - self.actor(self._batch.next_observations)).norm(dim=1).mean()
-        return ActorLoss(-q.mean() / q.abs().mean().detach() + self.smoothness * change)
-
-
-def make_noise(kind: str, sigma: float, hold: int, seed: int) -> ActionNoise:
+def make_noise(kind: str, sigma: float, hold: int) -> ActionNoise:
     """``normal``: white Gaussian (SB3's default choice); ``ou``: Ornstein-Uhlenbeck with
-    correlation time ``hold`` steps and stationary std ``sigma``; ``held``: piecewise
-    constant over ``hold`` steps."""
+    correlation time ``hold`` steps and stationary std ``sigma``."""
     if kind == "normal":
         return NormalActionNoise(np.zeros(4), np.full(4, sigma))
     if kind == "ou":
@@ -124,8 +70,6 @@ def make_noise(kind: str, sigma: float, hold: int, seed: int) -> ActionNoise:
         return OrnsteinUhlenbeckActionNoise(
             np.zeros(4), np.full(4, sigma * np.sqrt(2.0 * theta)), theta=theta, dt=1.0
         )
-    if kind == "held":
-        return HeldActionNoise(np.full(4, sigma), hold, seed=seed)
     raise ValueError(f"unknown noise {kind!r}")
 
 
@@ -195,20 +139,14 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--morph", type=float, nargs=6, default=None)
     parser.add_argument("--env-kwargs", type=json.loads, default={}, help="JSON object")
-    parser.add_argument("--noise", choices=["normal", "ou", "held"], default="normal")
+    parser.add_argument("--noise", choices=["normal", "ou"], default="normal")
     parser.add_argument("--noise-sigma", type=float, default=0.1)
-    parser.add_argument("--noise-hold", type=int, default=20, help="steps (ou, held)")
+    parser.add_argument("--noise-hold", type=int, default=20, help="steps (ou)")
     parser.add_argument(
         "--actor-squash",
         choices=["tanh", "inward"],
         default="tanh",
         help="inward: tanh forward, unattenuated gradient towards the inside of the box",
-    )
-    parser.add_argument(
-        "--smoothness",
-        type=float,
-        default=0.0,
-        help="> 0: CAPS's temporal smoothness term with this weight (SmoothTD3)",
     )
     parser.add_argument("--gamma", type=float, default=0.99)
     parser.add_argument("--learning-rate", type=float, default=1e-3)
@@ -254,7 +192,7 @@ def main() -> None:
         f"TD3: noise {args.noise} sigma {args.noise_sigma}"
         + (f" hold {args.noise_hold}" if args.noise != "normal" else "")
         + f", actor squash {args.actor_squash}, gamma {args.gamma}, lr {args.learning_rate}, "
-        f"smoothness {args.smoothness}, env kwargs {args.env_kwargs}",
+        f"env kwargs {args.env_kwargs}",
         flush=True,
     )
     returns = []
@@ -264,22 +202,13 @@ def main() -> None:
             learning_rate=args.learning_rate,
             gamma=args.gamma,
             learning_starts=1000,
-            action_noise=make_noise(args.noise, args.noise_sigma, args.noise_hold, seed),
+            action_noise=make_noise(args.noise, args.noise_sigma, args.noise_hold),
             policy_kwargs={"net_arch": [256, 256]},
             seed=seed,
         )
         env_train = gym.make(ENV_ID, **env_kwargs)
-        if args.smoothness > 0:
-            model = SmoothTD3(
-                "MlpPolicy",
-                env_train,
-                smoothness=args.smoothness,
-                actor_squash=args.actor_squash,
-                **common,
-            )
-        else:
-            model = SB3TD3("MlpPolicy", env_train, **common)
-        if args.actor_squash == "inward" and args.smoothness == 0:
+        model = SB3TD3("MlpPolicy", env_train, **common)
+        if args.actor_squash == "inward":
             model.actor.mu[-1] = InwardTanh()
             model.actor_target.mu[-1] = InwardTanh()
         checkpoints = sorted({*(n for n in args.eval_at if n < args.steps), args.steps})

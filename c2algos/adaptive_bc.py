@@ -90,7 +90,7 @@ class AdaptiveBCTD3(BCRegularisedTD3):
         progress_bar: bool = False,
     ) -> tuple[int, BaseCallback]:
         # SB3 resets the env exactly in this case; partial returns then belong to no episode.
-        env_reset = reset_num_timesteps or self._last_obs is None
+        env_reset = reset_num_timesteps or not self.rollout_started
         result = super()._setup_learn(
             total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
         )

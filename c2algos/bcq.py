@@ -30,6 +30,7 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from torch import nn
 from torch.nn import functional as F
 
+from c2algos._sb3 import saves_torch_state
 from c2algos.bcq_policies import VAE, BCQPolicy, MlpPolicy, PerturbationActor
 from c2algos.offline import OfflineMixin
 from c2algos.precision import PrecisionMixin, mean_of
@@ -37,6 +38,7 @@ from c2algos.precision import PrecisionMixin, mean_of
 __all__ = ["BCQ"]
 
 
+@saves_torch_state("policy", "actor.optimizer", "critic.optimizer", "vae.optimizer")
 class BCQ(PrecisionMixin, OfflineMixin, OffPolicyAlgorithm):
     """BCQ: Q-learning restricted to perturbed actions of a generative model of the data.
 
@@ -197,7 +199,7 @@ class BCQ(PrecisionMixin, OfflineMixin, OffPolicyAlgorithm):
 
         vae_losses, critic_losses, actor_losses = [], [], []
         for _ in range(gradient_steps):
-            self._n_updates += 1
+            self.n_updates += 1
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
             discounts = data.discounts if data.discounts is not None else self.gamma
             obs, actions = data.observations, data.actions
@@ -237,7 +239,7 @@ class BCQ(PrecisionMixin, OfflineMixin, OffPolicyAlgorithm):
             critic_loss.backward()
             self.critic.optimizer.step()
 
-            if self._n_updates % self.policy_delay == 0:
+            if self.n_updates % self.policy_delay == 0:
                 with self.autocast():
                     # The VAE is not trained by the actor loss: sample it without a graph.
                     with th.no_grad():
@@ -251,7 +253,7 @@ class BCQ(PrecisionMixin, OfflineMixin, OffPolicyAlgorithm):
                 self.actor.optimizer.step()
                 self.update_targets()
 
-        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/n_updates", self.n_updates, exclude="tensorboard")
         self.logger.record("train/vae_loss", mean_of(vae_losses))
         self.logger.record("train/critic_loss", mean_of(critic_losses))
         if actor_losses:
@@ -266,6 +268,3 @@ class BCQ(PrecisionMixin, OfflineMixin, OffPolicyAlgorithm):
             "critic_target",
             "vae",
         ]
-
-    def _get_torch_save_params(self) -> tuple[list[str], list[str]]:
-        return ["policy", "actor.optimizer", "critic.optimizer", "vae.optimizer"], []

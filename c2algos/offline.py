@@ -14,7 +14,10 @@ TD3)``) and adds:
 * :meth:`OfflineMixin.policy_value`: ``Q1(s, pi(s))``, the surrogate fitness of Eq. 10 -- the
   one implementation of it, for every algorithm (each defines its deterministic
   ``policy_action``).
-* :attr:`OfflineMixin.n_updates`: the gradient steps taken, for code that drives ``train()``.
+* :attr:`OfflineMixin.n_updates`: the gradient steps taken, for code that drives ``train()``;
+  :attr:`OfflineMixin.rollout_started`: whether SB3 has reset the env for a rollout.
+
+SB3 internals are reached only through :mod:`c2algos._sb3`.
 """
 
 from __future__ import annotations
@@ -30,7 +33,8 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.type_aliases import MaybeCallback
-from stable_baselines3.common.utils import configure_logger
+
+from c2algos import _sb3
 
 __all__ = ["DATASET_KEYS", "OfflineMixin", "replay_buffer_from_dataset"]
 
@@ -180,9 +184,7 @@ class OfflineMixin:
     @property
     def logger(self) -> Logger:
         # SB3 configures the logger only inside learn(); train() called directly would fail.
-        if not hasattr(self, "_logger"):
-            self._logger = configure_logger(self.verbose, self.tensorboard_log, type(self).__name__)
-        return self._logger
+        return _sb3.logger(self)
 
     def _as_replay_buffer(self, data: ReplayBuffer | Mapping[str, np.ndarray]) -> ReplayBuffer:
         if hasattr(data, "iterate_episodes"):  # a Minari dataset (duck-typed: Minari optional)
@@ -264,7 +266,7 @@ class OfflineMixin:
             while done < gradient_steps:
                 steps = min(chunk_size, gradient_steps - done)
                 # Learning-rate schedules run over this call's gradient steps.
-                self._current_progress_remaining = 1.0 - done / gradient_steps
+                _sb3.set_progress_remaining(self, 1.0 - done / gradient_steps)
                 self.train(gradient_steps=steps, batch_size=batch_size)
                 done += steps
                 self.num_timesteps += steps
@@ -282,13 +284,19 @@ class OfflineMixin:
         return self
 
     @property
+    def rollout_started(self) -> bool:
+        """Whether SB3 has reset the env for a rollout: ``learn()`` resets it when not, or when
+        it restarts the timestep count."""
+        return _sb3.last_obs(self) is not None
+
+    @property
     def n_updates(self) -> int:
         """Gradient steps taken so far (SB3's update counter, restored by ``load``)."""
-        return self._n_updates
+        return _sb3.n_updates(self)
 
     @n_updates.setter
     def n_updates(self, value: int) -> None:
-        self._n_updates = int(value)
+        _sb3.set_n_updates(self, value)
 
     def policy_value(self, observations: th.Tensor | np.ndarray) -> th.Tensor:
         """``Q1(s, pi(s))`` for a batch of observations, shape ``(batch,)``, float32, no gradients.

@@ -137,8 +137,8 @@ class SAC(PrecisionMixin, OfflineMixin, SB3SAC):
                 # Copy running stats, see SB3 GH issue #996 (empty lists for MLPs).
                 polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
 
-        self._n_updates += gradient_steps
-        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.n_updates += gradient_steps
+        self.logger.record("train/n_updates", self.n_updates, exclude="tensorboard")
         self.logger.record("train/ent_coef", mean_of(ent_coefs))
         self.logger.record("train/actor_loss", mean_of(actor_losses))
         self.logger.record("train/critic_loss", mean_of(critic_losses))

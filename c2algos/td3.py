@@ -206,7 +206,7 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
         critic_losses: list[th.Tensor] = []
         actor_losses: list[ActorLoss] = []
         for _ in range(gradient_steps):
-            self._n_updates += 1
+            self.n_updates += 1
             data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
             discounts = data.discounts if data.discounts is not None else self.gamma
 
@@ -230,7 +230,7 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
             self.critic.optimizer.step()
 
             # Actor and targets, delayed.
-            if self._n_updates % self.policy_delay == 0:
+            if self.n_updates % self.policy_delay == 0:
                 with self.autocast():
                     loss = self.actor_loss(
                         data.observations, data.actions, current_q[0].detach().float()
@@ -247,7 +247,7 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
                 )
                 polyak_update(self.actor_batch_norm_stats, self.actor_batch_norm_stats_target, 1.0)
 
-        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/n_updates", self.n_updates, exclude="tensorboard")
         self.logger.record("train/critic_loss", mean_of(critic_losses))
         if actor_losses:
             self.logger.record("train/actor_loss", mean_of(a.loss for a in actor_losses))

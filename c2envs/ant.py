@@ -70,21 +70,11 @@ class C2AntEnv(MujocoMorphologyMixin, AntEnv):
 
     Lengths are between the centres of the capsule's end caps (the ``fromto`` length).
 
-    The design is set with ``gymnasium.make("C2Ant-v0", morph=[...])``, with
-    ``env.reset(options={"morph": m})`` (an array-like or a partial dict ``{name: value}``)
-    or by assigning ``env.unwrapped.morph = m`` (takes effect at the next reset). It persists
-    across later resets without options, so autoreset and vector envs keep it. For one
-    design per sub-env of a vector env:
-
-    ```python
-    envs = gymnasium.vector.SyncVectorEnv([lambda: gymnasium.make("C2Ant-v0")] * 2)
-    envs.set_attr("morph", [m1, m2])
-    obs, info = envs.reset(seed=0)
-    ```
-
-    Invalid designs (wrong length, unknown name, NaN, out of bounds) raise ``ValueError``
-    naming the parameter, its value and the allowed range; the env keeps its previous design.
-    With ``clip_morph=True`` out-of-range values are clipped instead.
+    The design is set with ``gymnasium.make("C2Ant-v0", morph=[...])``,
+    ``env.reset(options={"morph": m})`` or ``env.unwrapped.set_morph(m)`` (``pending_morph``
+    until the next reset builds it); it persists across resets, and a bad one raises
+    ``ValueError`` (:mod:`c2envs.morphology` has the contract, :func:`c2envs.set_morphs` one
+    design per sub-env of a vector env).
 
     ## Action Space
     As Ant-v5: a `Box(-1, 1, (8,), float32)` of torques (gear 150) on the hinges, in the

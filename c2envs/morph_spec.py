@@ -369,10 +369,6 @@ class Bound:
                 out.setdefault(edit.entry, edit.compiled_id)
         return out
 
-    def moved_bodies(self) -> list[tuple[str, int, NDArray[np.float64], NDArray[np.float64]]]:
-        """(entry, compiled body id, pivot, joint offset) of every moved body."""
-        return [(e.entry, e.compiled_id, e.pivot, e.offset) for e in self.edits if e.kind == "body"]
-
 
 _EDIT_KIND = {"capsules": "capsule", "radii": "radius", "boxes": "box", "geoms": "geom"}
 

@@ -7,8 +7,9 @@ environment exposes, on ``env.unwrapped``:
 ``morph_names``      tuple of parameter names, in vector order
 ``morph_space``      ``gymnasium.spaces.Box`` of allowed designs
 ``default_morph``    the stock robot (all ones)
-``morph``            the current design (a copy); assigning to it is ``set_morph``
-``set_morph(m)``     validate ``m`` and make it the current design
+``morph``            the active design (a copy): the body being simulated
+``pending_morph``    the design set but not built yet (a copy), or ``None``
+``set_morph(m)``     validate ``m``; it becomes active at the next reset
 ``validate_morph``   ``m`` as a float64 design vector, or ``ValueError``
 ``morph_problem``    the ``ValueError`` message for ``m``, or ``None`` if it is valid
 ===================  ==========================================================
@@ -22,25 +23,24 @@ parameter, the value and the allowed range: any other shape (a 2-D design such a
 NaN, infinities, unknown names, and values outside ``morph_space`` (unless
 ``clip_morph=True``, which clips finite values instead). A refused design changes nothing.
 
-**When a design takes effect.** ``set_morph`` (and assigning ``morph``) stores the design at
-once: ``morph``, ``morph_dict()``, pickling and ``deepcopy`` reflect it from then on. The
-robot is rebuilt at the next ``reset()``: an episode in progress runs to its end on the old
-body, and its observations keep reporting the old design, since they describe the body
-that produced them. ``reset(options={"morph": m})`` sets ``m`` and rebuilds in that reset.
-``export_design()`` always exports the current design: if it has not been built yet, it is
-built then, as a reset would build it (the body is back in its rest pose, so reset before
-stepping on). The design persists across later resets without options, so autoreset and
-vector envs keep it.
+**When a design takes effect.** ``set_morph`` (and assigning ``morph``, which calls it)
+stores the design as ``pending_morph``; the robot is rebuilt for it at the next
+``reset()``, where it becomes ``morph``. Until then ``morph``, ``morph_dict()`` and the
+observations describe the active body (an episode in progress runs to its end on it), while
+pickling and ``deepcopy`` keep the pending design (the copy builds it at its first reset).
+``reset(options={"morph": m})`` sets ``m`` and builds it in that reset. ``export_design()``
+builds a pending design first, as a reset would (the body is back in its rest pose, so reset
+before stepping on). The design persists across later resets without options, so
+autoreset and vector envs keep it.
 
-**Through wrappers.** ``gymnasium.make`` wraps the env; ``wrapped.morph = m`` (and hence
-SB3's ``VecEnv.set_attr("morph", ...)``, which assigns on the outermost ``Monitor``) is
-forwarded to the env, as Gymnasium's ``set_wrapper_attr`` and vector ``set_attr`` do:
-importing c2envs gives ``gymnasium.Wrapper`` a ``__setattr__`` that forwards the one name
-``morph``, and only when the innermost env is a :class:`MorphologyMixin` and the wrapper
-has no ``morph`` of its own (a wrapper that wants one declares it in its class). Every
-other assignment, on every wrapper, is untouched. Read the design with
-``env.unwrapped.morph`` or ``env.get_wrapper_attr("morph")``. For one design per sub-env of
-any vector env, all or nothing, use :func:`c2envs.vector.set_morphs`.
+**Through wrappers.** Read the design with ``env.unwrapped.morph`` or
+``env.get_wrapper_attr("morph")``, set it with ``env.unwrapped.set_morph(m)``. Gymnasium's
+``set_wrapper_attr("morph", m)`` and its vector envs' ``set_attr("morph", ...)`` reach the
+env. SB3's ``VecEnv.set_attr`` assigns on the outermost wrapper: it reaches the env when that
+wrapper is a :class:`MorphWrapper` (``make_vec_env(..., wrapper_class=MorphWrapper)``); on
+SB3's own ``Monitor`` it would create an attribute that nothing reads, so use
+:func:`c2envs.vector.set_morphs` (any vector env, all or nothing) or
+``env_method("set_morph", m)`` there. c2envs patches no Gymnasium or SB3 class.
 
 **Reset options and TimeLimit.** ``gymnasium.make`` puts ``TimeLimit`` around the env, and
 ``TimeLimit.reset`` zeroes its step counter before it calls the env. The registered ids add
@@ -50,9 +50,9 @@ wrapper beneath it resets, so the episode in progress continues with its step co
 Concrete envs call :meth:`MorphologyMixin._init_morphology` in their constructor, implement
 :meth:`MorphologyMixin._apply_morph` (rebuild the simulation for ``self._morph``, the design
 being built) and call :meth:`MorphologyMixin._morph_from_reset_options` at the top of
-``reset``. ``self._morph`` is always the design the simulation was built for (what the
-observation reports); ``morph`` is the design set by the user, built at the next reset, and
-is what anything describing the env's design (a custom ``__reduce__``, a report) reads.
+``reset``. ``self._morph`` is always the design the simulation was built for (``morph``);
+:meth:`MorphologyMixin._latest_morph` is the design last set, built or not, which a custom
+``__reduce__`` must keep.
 """
 
 from __future__ import annotations
@@ -66,6 +66,8 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import RecordConstructorArgs
+
+from c2envs._gymnasium import ezpickle_state_args, with_ezpickle_kwargs
 
 # Also accepted: tensors (anything with ``detach()`` and ``tolist()``) and NumPy-like arrays.
 MorphLike = Sequence[float] | np.ndarray | Mapping[str, float]
@@ -119,22 +121,32 @@ class MorphologyMixin:
     # ------------------------------------------------------------------ public API
     @property
     def morph(self) -> np.ndarray:
-        """The current design (a copy): the last one set, built at the next reset."""
-        pending = self._pending_morph
-        return (self._morph if pending is None else pending).copy()
+        """The active design (a copy): the body being simulated, as the observation reports.
+
+        Assigning calls :meth:`set_morph`: the value becomes active at the next reset, and
+        until then is :attr:`pending_morph`.
+        """
+        return self._morph.copy()
 
     @morph.setter
     def morph(self, value: MorphLike) -> None:
         self.set_morph(value)
 
+    @property
+    def pending_morph(self) -> np.ndarray | None:
+        """The design set but not built yet (a copy), built at the next reset; else ``None``."""
+        pending = self._pending_morph
+        return None if pending is None else pending.copy()
+
     def set_morph(self, value: MorphLike) -> None:
-        """Validate ``value`` and make it the current design; the robot is rebuilt at the
-        next reset (the episode in progress, if any, ends on the old body)."""
+        """Validate ``value`` and make it the pending design; the robot is rebuilt for it at
+        the next reset (the episode in progress, if any, ends on the active body). Setting
+        the active design again cancels a pending one."""
         new = self.validate_morph(value)
         self._pending_morph = None if np.array_equal(new, self._morph) else new
 
     def morph_dict(self, morph: np.ndarray | None = None) -> dict[str, float]:
-        """The design as ``{name: value}`` (the current one by default)."""
+        """The design as ``{name: value}`` (the active one by default)."""
         vec = self.morph if morph is None else np.asarray(morph)
         return {name: float(v) for name, v in zip(self.morph_names, vec, strict=True)}
 
@@ -142,7 +154,7 @@ class MorphologyMixin:
         """Return ``value`` as a float64 design vector, or raise ``ValueError``.
 
         See the module docstring for what a design may be. A dict is completed from the
-        current design. Nothing in the env changes.
+        design last set (pending or active). Nothing in the env changes.
         """
         if isinstance(value, Mapping):
             unknown = [k for k in value if k not in self.morph_names]
@@ -151,7 +163,7 @@ class MorphologyMixin:
                     f"unknown morphology parameter(s) {unknown}; allowed names are "
                     f"{list(self.morph_names)}, {self._ranges_text()}"
                 )
-            vec = self.morph
+            vec = self._latest_morph()
             for i, name in enumerate(self.morph_names):
                 if name in value:
                     vec[i] = self._real(i, value[name])
@@ -189,6 +201,11 @@ class MorphologyMixin:
         return None
 
     # ------------------------------------------------------------------ for subclasses
+    def _latest_morph(self) -> np.ndarray:
+        """The design last set (a copy): pending if there is one, else active."""
+        pending = self._pending_morph
+        return (self._morph if pending is None else pending).copy()
+
     def _apply_morph(self) -> None:
         """Rebuild the simulated robot for ``self._morph``."""
         raise NotImplementedError
@@ -217,14 +234,14 @@ class MorphologyMixin:
     # ------------------------------------------------------------------ pickling
     def __reduce_ex__(self, protocol: Any) -> Any:
         # Gymnasium's EzPickle pickles the constructor arguments and rebuilds the env from
-        # them: rebuild it for the current design (set, built or not). Other envs pickle
-        # their __dict__, which holds the design that is set but not built yet.
+        # them: rebuild it for the design last set (built or not). Other envs pickle their
+        # __dict__, which holds the pending design too.
         reduced = super().__reduce_ex__(protocol)
         state = reduced[2] if isinstance(reduced, tuple) and len(reduced) > 2 else None
-        kwargs = state.get("_ezpickle_kwargs") if isinstance(state, dict) else None
-        if not isinstance(kwargs, dict) or "morph" not in kwargs:
+        args = ezpickle_state_args(state)
+        if args is None or "morph" not in args[1]:
             return reduced
-        state = {**state, "_ezpickle_kwargs": {**kwargs, "morph": self.morph.tolist()}}
+        state = with_ezpickle_kwargs(state, morph=self._latest_morph().tolist())
         return (*reduced[:2], state, *reduced[3:])
 
     # ------------------------------------------------------------------ parsing
@@ -311,20 +328,49 @@ def _builds_pending_morph_first(export: Callable[..., Any]) -> Callable[..., Any
     return export_design
 
 
-class MorphOptionsChecker(gymnasium.Wrapper, RecordConstructorArgs):
-    """Refuses ``reset(options={"morph": bad})`` before any wrapper beneath it resets.
+class MorphWrapper(gymnasium.Wrapper, RecordConstructorArgs):
+    """The design of the env beneath, on a wrapper; and a guard for ``reset(options)``.
 
-    ``TimeLimit.reset`` zeroes the step counter before it calls the env, so a design the
-    env refuses would still restart the count of the episode in progress. This wrapper,
-    outermost in ``gymnasium.make`` (the registered ids list it in ``additional_wrappers``),
-    validates the design with the env's own :meth:`MorphologyMixin.validate_morph` first.
-    Wrappers added around it later (SB3's ``Monitor``, ``RecordEpisodeStatistics``) reset
-    their own statistics before it runs.
+    ``morph``, ``pending_morph`` and ``set_morph`` are those of ``env.unwrapped`` (see
+    :class:`MorphologyMixin`); assigning ``morph`` here sets the env's design. So SB3's
+    ``VecEnv.set_attr("morph", ...)``, which assigns on each sub-env's outermost wrapper,
+    reaches the env when that wrapper is a ``MorphWrapper``: ``make_vec_env(env_id,
+    wrapper_class=MorphWrapper)``.
+
+    It also refuses ``reset(options={"morph": bad})`` before any wrapper beneath it resets:
+    ``TimeLimit.reset`` zeroes the step counter before it calls the env, so a design the env
+    refuses would still restart the count of the episode in progress. The registered ids put
+    one outermost in ``gymnasium.make`` (``additional_wrappers``). Wrappers added around it
+    later (SB3's ``Monitor``, ``RecordEpisodeStatistics``) reset their own statistics before
+    it runs.
     """
 
     def __init__(self, env: gymnasium.Env) -> None:
+        if not isinstance(env.unwrapped, MorphologyMixin):
+            raise TypeError(
+                "MorphWrapper wraps a c2envs env (its unwrapped env a MorphologyMixin), got "
+                f"{type(env.unwrapped).__name__}"
+            )
         RecordConstructorArgs.__init__(self)
         gymnasium.Wrapper.__init__(self, env)
+
+    @property
+    def morph(self) -> np.ndarray:
+        """The env's active design (see :attr:`MorphologyMixin.morph`)."""
+        return self.env.unwrapped.morph
+
+    @morph.setter
+    def morph(self, value: MorphLike) -> None:
+        self.env.unwrapped.set_morph(value)
+
+    @property
+    def pending_morph(self) -> np.ndarray | None:
+        """The env's design set but not built yet, or ``None``."""
+        return self.env.unwrapped.pending_morph
+
+    def set_morph(self, value: MorphLike) -> None:
+        """The env's :meth:`MorphologyMixin.set_morph`."""
+        self.env.unwrapped.set_morph(value)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -334,39 +380,6 @@ class MorphOptionsChecker(gymnasium.Wrapper, RecordConstructorArgs):
         return self.env.reset(seed=seed, options=options)
 
 
-# Attributes that an assignment on a wrapper sets on the wrapped c2envs env.
-_FORWARDED_TO_ENV = frozenset({"morph"})
-
-
-def _install_design_forwarding() -> None:
-    """Give ``gymnasium.Wrapper`` a ``__setattr__`` that forwards ``morph`` to the env.
-
-    Without it, ``setattr(wrapper, "morph", m)`` (SB3's ``VecEnv.set_attr``) creates an
-    attribute on the wrapper that nothing reads, and training silently runs on the old
-    design. Gymnasium 1.4's ``Wrapper`` has no ``__setattr__``; the one it inherits is kept
-    for every other name.
-    """
-    base = gymnasium.Wrapper.__setattr__
-    if getattr(base, "_c2envs_forwarding", False):  # already installed (module reloaded)
-        return
-
-    def __setattr__(self: gymnasium.Wrapper, name: str, value: Any) -> None:
-        if (
-            name in _FORWARDED_TO_ENV
-            and name not in getattr(self, "__dict__", {})
-            and not hasattr(type(self), name)
-        ):
-            env = getattr(self, "__dict__", {}).get("env")
-            if (
-                env is not None
-                and isinstance(env.unwrapped, MorphologyMixin)
-                and env.set_wrapper_attr(name, value, force=False)
-            ):
-                return
-        base(self, name, value)
-
-    __setattr__._c2envs_forwarding = True  # type: ignore[attr-defined]
-    gymnasium.Wrapper.__setattr__ = __setattr__  # type: ignore[method-assign]
-
-
-_install_design_forwarding()
+# The wrapper's name up to 0.2.0: env specs recorded then (Minari datasets, pickled specs)
+# name this entry point.
+MorphOptionsChecker = MorphWrapper

@@ -18,8 +18,9 @@ observation, reward, termination and constructor arguments while the mixin
 * appends the design vector to the observation, with ``observation_structure`` listing
   exactly the parts of the observation,
 * ends the episode as truncated with ``info["physics_error"]`` when MuJoCo reports a
-  numerical failure during a step or the reward is not finite (an ``inf`` or NaN action),
-  instead of letting NaNs or a silent auto-reset through,
+  numerical failure during a step or the observation or reward is not finite or absurd
+  (:func:`c2envs.physics.step_problem`: an ``inf``, NaN or huge action), instead of letting
+  NaNs or a silent auto-reset through,
 * renders ``rgb_array`` / ``depth_array`` frames with a camera that tracks the robot,
   re-points the renderer at each new model and exports the current robot as MJCF.
 
@@ -30,8 +31,8 @@ observation, reward, termination and constructor arguments while the mixin
 from __future__ import annotations
 
 import functools
-import math
 import os
+import sys
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -41,8 +42,11 @@ from gymnasium import utils
 from gymnasium.spaces import Box
 from numpy.typing import NDArray
 
+from c2envs._gymnasium import ezpickle_args
 from c2envs.morph_spec import Bound, MorphSpec
 from c2envs.morphology import MorphLike, MorphologyMixin
+from c2envs.physics import step_problem
+from c2envs.rendering import check_render_mode, has_display
 
 MASS_MODELS = ("density", "fixed_total")
 
@@ -182,6 +186,7 @@ class MujocoMorphologyMixin(MorphologyMixin):
         if mass_model not in MASS_MODELS:
             raise ValueError(f"mass_model={mass_model!r}; allowed values are {list(MASS_MODELS)}")
         self.mass_model = mass_model
+        check_render_mode(kwargs.get("render_mode"))  # GLFW would abort the process
         super().__init__(**kwargs)  # the v5 env; compiles the design (_initialize_simulation)
         self._finish_morphology(kwargs, morph=morph, clip_morph=clip_morph, mass_model=mass_model)
 
@@ -194,21 +199,25 @@ class MujocoMorphologyMixin(MorphologyMixin):
             dtype=np.float64,
         )
         # Exactly the parts of the observation, in order: v5's "skipped_qpos" (qpos entries
-        # left out) and its empty parts are not in it.
+        # left out) and its empty parts are not in it. A base that states no structure
+        # (Reacher, Pusher, InvertedDoublePendulum) has one part, its whole observation.
+        stated = getattr(self, "observation_structure", None)
+        if not isinstance(stated, dict):
+            stated = {"observation": int(np.prod(physical.shape))}
         self.observation_structure = {
-            **{
-                part: size
-                for part, size in self.observation_structure.items()
-                if part != "skipped_qpos" and size > 0
-            },
+            **{part: size for part, size in stated.items() if part != "skipped_qpos" and size > 0},
             "morph": len(self._morph),
         }
         # What a failing step returns if it comes before the first reset.
-        self._last_obs = np.zeros(self.observation_space.shape)
+        self._last_valid_obs = np.zeros(self.observation_space.shape)
         self._stock_healthy_z_range = None
         if hasattr(self, "_healthy_z_range"):  # set by the v5 constructor
             low, high = self._healthy_z_range
             self._stock_healthy_z_range = (float(low), float(high))
+        if not has_display(os.environ, sys.platform):
+            # What this process can render: no window without a display (check_render_mode).
+            modes = [mode for mode in self.metadata["render_modes"] if mode != "human"]
+            self.metadata = {**self.metadata, "render_modes": modes}
         self._track_robot(v5_kwargs)
         self._design_built()
         utils.EzPickle.__init__(self, **own_kwargs, **v5_kwargs)
@@ -331,22 +340,23 @@ class MujocoMorphologyMixin(MorphologyMixin):
         """Reset; ``options={"morph": m}`` switches to design ``m`` first (it then persists)."""
         self._morph_from_reset_options(options)
         obs, info = super().reset(seed=seed, options=options)
-        self._last_obs = obs
+        self._last_valid_obs = obs
         return obs, info
 
     def step(
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float64], float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = super().step(action)
-        # An inf action is clipped to the control range by MuJoCo without a warning, but
-        # makes the control cost, hence the reward, non-finite.
-        if np.count_nonzero(self._warning_counts) or not math.isfinite(reward):
+        # An inf or huge action is clipped to the control range by MuJoCo without a warning,
+        # but makes the control cost, hence the reward, non-finite or absurd (step_problem).
+        problem = step_problem(obs, reward)
+        if np.count_nonzero(self._warning_counts) or problem is not None:
             # MuJoCo has met NaN/Inf/huge values and (for bad qpos/qvel/qacc) silently reset
-            # the state to qpos0, or the reward is meaningless: report the failure, repeat
-            # the last valid observation and give no reward.
-            info["physics_error"] = self._physics_error(action, reward)
-            return self._last_obs.copy(), 0.0, False, True, info
-        self._last_obs = obs
+            # the state to qpos0, or the step is meaningless: report the failure, repeat the
+            # last valid observation and give no reward.
+            info["physics_error"] = self._physics_error(action, problem)
+            return self._last_valid_obs.copy(), 0.0, False, True, info
+        self._last_valid_obs = obs
         return obs, reward, terminated, truncated, info
 
     def _get_obs(self) -> NDArray[np.float64]:
@@ -371,7 +381,7 @@ class MujocoMorphologyMixin(MorphologyMixin):
             viewer.con.free()
         super().close()
 
-    def _physics_error(self, action: NDArray[np.float32], reward: float) -> str:
+    def _physics_error(self, action: NDArray[np.float32], problem: str | None) -> str:
         warnings = self.data.warning
         reports = [
             f"MuJoCo warning {mujoco.mjtWarning(i).name} (x{warnings.number[i]}, index "
@@ -381,8 +391,8 @@ class MujocoMorphologyMixin(MorphologyMixin):
         action = np.asarray(action)
         if not np.isfinite(action).all():
             reports.append(f"non-finite action {action.tolist()}")
-        if not math.isfinite(reward):
-            reports.append(f"non-finite reward {reward}")
+        if problem is not None:
+            reports.append(problem)
         return f"t={self.data.time:.4f}: " + ", ".join(reports)
 
     # ------------------------------------------------------------------ export
@@ -449,7 +459,7 @@ def _reduce_morph_env(env: MujocoMorphologyMixin) -> tuple[Any, tuple[Any, ...]]
     # from its base and spec, with the env's constructor arguments and current design (the
     # one set, built or not).
     base = type(env).__bases__[1]
-    kwargs = {**env._ezpickle_kwargs, "morph": env.morph.tolist()}
+    kwargs = {**ezpickle_args(env)[1], "morph": env._latest_morph().tolist()}
     return _make_from_class, (base, env.morph_spec, kwargs)
 
 

@@ -16,8 +16,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces, utils
 
+from c2envs._gymnasium import ezpickle_state_args
 from c2envs.cpg import CPG
 from c2envs.morphology import MorphLike, MorphologyMixin
+from c2envs.physics import step_problem
 from c2envs.quadruped_urdf import (
     FIXED_BODY_MASS,
     JOINT_RANGE,
@@ -128,10 +130,12 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
 
     Legs are ordered as in the paper: left front (LF), right front (RF), left rear (LH),
     right rear (RH). :data:`GAITS` holds actions for the walk, trot, pace and bound gaits.
-    The phase offsets steer: on the default robot, constant actions span forward speeds from
-    about -0.65 to +0.7 m/s and yaw rates of about +-0.5 rad/s, and switching between them
-    switches the motion within a few tenths of a second (``benchmarks/quadruped_fidelity.py
-    --part steer`` prints the table and plots an episode that switches).
+    The phase offsets steer: they set forward speed and yaw rate.
+
+    Measurements and experiments on this env, with the commands that reproduce them (servo
+    tracking, steering, why long rear legs walked backwards, friction and tipping, the design
+    grid, what TD3 and the co-design loop learn and which settings help) are in
+    ``benchmarks/results/quadruped_fidelity/README.md``.
 
     ## Default robot (design all ones)
     | Part | Size (m) | Mass (kg) |
@@ -154,83 +158,21 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     (MG90S: 2.0-2.8 kg cm), ``maxVelocity`` = 10.5 rad/s (0.1 s / 60 deg) and a proportional
     gain of ``servo_position_gain`` (200 1/s: desired joint speed per rad of error), hip range
     +-90 deg. The CPG's commanded peak speed ``2 pi f R`` = 25 rad/s exceeds the servo's
-    10.5 rad/s, so the legs do not reach the commanded amplitude R = 0.4 rad. Measured in this
-    env (default robot, each of the four gaits, hip angles sampled at the physics rate after
-    the first second): the hips swing with an amplitude (half peak-to-peak) of 0.25-0.27 rad,
-    about 65 % of R, close to the slew-rate bound ``speed / (4 f)`` = 0.26 rad, and lag the
-    command. With ``servo_speed=100`` the full 0.4 rad is reached.
+    10.5 rad/s, so the legs do not reach the commanded amplitude R = 0.4 rad: they swing by
+    about the slew-rate bound ``speed / (4 f)`` = 0.26 rad. With ``servo_speed=100`` the full
+    0.4 rad is reached.
 
-    ## Direction of travel: why long rear legs walked backwards
-    A leg is a rigid pendulum without a knee. Its foot leaves the floor only by swinging away
-    from the vertical, so each foot carries its load around the part of the swing nearest the
-    world vertical, and a loaded leg pushes the body forwards while it swings backwards and
-    backwards while it swings forwards. The direction of travel therefore follows the sign of
-    the legs' mean angle from the world vertical, which the offset X and the body's pitch set.
-    With the paper's CPG as written (``hip_neutral=0.0``: the swing centred on the leg
-    perpendicular to the body) a design with longer rear than front legs stands nose down at
-    ``atan((l_rear - l_front) / s)`` (``s`` the hip spacing), 0.27 rad for
-    ``[1, 1, 0.8, 1, 1.3, 1]``, which tilts every leg backwards by as much. Measured on the
-    walk gait (``benchmarks/quadruped_fidelity.py --part cause``, which also saves a
-    contact-phase plot per design): its legs swing over -0.49..+0.02 rad from the vertical
-    (default design: -0.23..+0.31), the backward stroke carries 12-18 % of each foot's load
-    (default: 48-71 %), and it walks at -0.71 m/s (``[1, 1, 1, 1, 1.5, 1]``: -0.87 m/s);
-    long front legs tilt the legs forwards (+0.05..+0.61 rad, 83-100 % of the load on the
-    backward stroke, +0.37 m/s). On the default design X decides the direction of pace and
-    bound (+0.21 and +0.20 m/s; with X = 0 they stand still, with X = -0.04 rad they walk
-    backwards), while the walk's four-beat sequence propels by itself (the reversed sequence
-    walks backwards). Not the cause: the hip axes and the sign of X are the same on all legs
-    and the hips sit symmetrically; friction 0.8 instead of 0.5 and a faster servo
-    (``servo_speed=100``) leave the long-rear design walking backwards under every gait.
-
-    This is the physics of the body, so it is kept; what the model lacked is a hip zero that
-    leaves the legs vertical when the robot stands, as on a robot assembled upright.
-    ``hip_neutral="level"`` (default) provides it: the CPG swings every hip about a neutral
-    angle equal to the design's rest pitch ``asin((l_rear - l_front) / s)``, so the legs stand
-    vertical and X = 0.04 rad means 0.04 rad ahead of the vertical on every design. The
-    default design (pitch 0) is unchanged. Levelled, ``[1, 1, 0.8, 1, 1.3, 1]`` swings over
-    -0.22..+0.32 rad with 49-71 % of the load on the backward stroke and walks forwards. The
-    neutral is clipped to ``+-(joint_range - |X| - R)`` (1.13 rad) so that the swing stays
+    ## Hip neutral
+    A leg is a rigid pendulum without a knee, so the direction of travel follows the sign of
+    the legs' mean angle from the world vertical, which the hip zero and the body's pitch set
+    (the findings: with the paper's zero, designs with longer rear legs walked backwards).
+    ``hip_neutral="level"`` (default) gives the hip zero of a robot assembled upright: the CPG
+    swings every hip about a neutral angle equal to the design's rest pitch ``asin((l_rear -
+    l_front) / s)`` (``s`` the hip spacing), so the legs stand vertical and X = 0.04 rad means
+    0.04 rad ahead of the vertical on every design. The default design (pitch 0) is unchanged.
+    The neutral is clipped to ``+-(joint_range - |X| - R)`` (1.13 rad) so that the swing stays
     inside the joint range. ``hip_neutral=0.0`` is the paper's CPG as written; any other
     angle (rad) is a fixed neutral for every design.
-
-    ## Friction and tipping
-    A foot pushes the body with at most ``mu`` times its load, and the push tips the body over
-    once ``mu`` exceeds about ``(s / 2) / h`` (half the support base over the height ``h`` of
-    the centre of mass, ``s / (l_front + l_rear)`` when the legs are vertical). At the former
-    ``lateral_friction`` of 0.8, each of the 20 constant actions of the design-grid search
-    tipped ``[1, 1, 1.5, 1, 1.5, 1]`` (ratio 0.60), ``[1, 1, 1.25, 1, 1.5, 1]`` (0.65) and
-    ``[0.58, 1.33, 1.29, 0.74, 1.38, 0.56]`` (0.39) over within 3 s. The default is now 0.5,
-    PyBullet's default link friction (Bullet multiplies the robot's coefficient by the
-    floor's, 1.0): bare PLA feet on a hard floor, against published values of 0.12-0.38 for
-    PLA on PLA and 0.6-0.76 for PLA on rubber.
-    Designs below 0.5 (short bodies on long legs) can still tip: of the grid, only the 0.39
-    design does, under 16 of the 20 actions.
-
-    ## Design grid
-    ``python benchmarks/quadruped_fidelity.py --part grid`` prints the table: 40 designs (a
-    5 x 5 grid of front and rear leg lengths 0.5-1.5 on the default body, and 15 random
-    designs in the box). A design is standable if, legs held at rest for 1 s, it stands on
-    its four feet with the body clear of the floor. For each, the best of 20 constant phase
-    actions (the classic gaits and 16 random ones, 3 s each, scored on seconds 1-3) is
-    re-run for a 10 s episode:
-
-    | env | standable | best action forwards | best action no fall | x at 10 s, min / median |
-    |-----|-----------|----------------------|---------------------|-------------------------|
-    | this one ("level", friction 0.5) | 40 | 40 | 40 | +1.66 / +3.89 m |
-    | before issue 12 (0.0, 0.8) | 39 | 31 | 36 | -2.48 / +3.67 m |
-
-    Before, on the 15 designs whose rear legs are longer than the front ones by 0.25 (scale
-    units) or more, the best action walked at most +0.13 m/s in the search, most went
-    backwards (``[1, 1, 1, 1, 1.5, 1]``: -0.34 m/s) and ``[1, 1, 1.25, 1, 1.5, 1]`` fell under
-    all 20; now they walk forwards at 0.35-0.72 m/s (``[1, 1, 1, 1, 1.5, 1]``: +0.68 m/s, 5.6
-    m in 10 s).
-
-    Limits (the corners printed below the table): a short body with unequal legs cannot stand
-    when ``|l_rear - l_front|`` exceeds the hip spacing, since no posture puts all four feet
-    down (``[0.5, 1, 0.5, 1, 1.5, 1]``, and the issue's ``[0.5, 0.5, 1.5, 0.5, 0.5, 1.5]``,
-    which falls within 0.15 s); a short body on long legs (``[0.5, 1, 1.5, 1, 1.5, 1]``, tip
-    ratio 0.27) stands but tips over under every one of the 20 actions. About 1 % of the
-    design box has a tip ratio below 0.35.
 
     ## Rates
     Physics at 500 Hz (``physics_dt`` = 2 ms) with the CPG integrated at the same rate;
@@ -246,103 +188,14 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     gait) makes that oscillator slip a full cycle, briefly at up to 7x its normal speed.
     ``unwrap_offsets=True`` takes each new offset as the representative (modulo 2 pi) nearest
     the current one instead, so that crossing +-1 changes the gait smoothly (constant actions
-    are not affected). It is off by default: short TD3 runs learn bang-bang actors that flip
-    components between -1 and +1 and use those slips; with the option on they did worse
-    (``benchmarks/quadruped_td3.py``; 15k steps, 4 seeds: mean return 2900 against 4800).
+    are not affected). It is off by default (short TD3 runs did worse with it, see the
+    findings).
     ``zero_action_gait`` names the gait of :data:`GAITS` that the zero action holds,
     ``varphi_i = pi (a_i + g_i)``: a policy then learns a correction to that gait, as residual
     CPG controllers do. It moves where in the box each gait lies, and with it what the action
     cost ``||a||^2`` prefers (gaits near ``g``); the reachable gaits are the same. The default,
     ``None``, is the paper's ``varphi_i = pi a_i``, whose zero action moves all four legs in
     phase. ``gait_action(gait)`` gives the action that holds a gait in either parametrisation.
-
-    What a short TD3 run learns (``benchmarks/quadruped_td3.py``, default design, 15k steps,
-    seeds 0-2; the best constant action, ``[-0.02, 0.59, -0.84, 0.19]``, returns 7950, the walk
-    4026, the best constant action among the first 15 candidates of the search, TD3's budget in
-    episodes, 6217). Stock TD3 (``tanh`` actor, white Gaussian noise 0.1) returns 5898 / 4274 /
-    3808 (0.59x on average) with a bang-bang actor (82-89 % of the action components within 0.05
-    of +-1). Measured on the trained actors (one evaluation episode): stock seed 0's
-    pre-``tanh`` activations have a median magnitude of 9.6 (89 % above 2), ``tanh``'s
-    derivative is exactly 0 in float32 at the median step, so the actor no longer follows its
-    critic, whose gradient points back into the box on 22 % of the saturated components (50 %
-    for a run with the CPG state observed, which froze at the constant corner ``[1, 1, 1, 1]``:
-    return 1936); 84 % of the actor's input sensitivity (``|dz/dx|`` times the input's spread)
-    comes from the 12 unscaled hip-velocity numbers, which drive the saturation. Not the cause,
-    or no help on the seed tried: reward noise (per-step std 1.2 against a mean of 8 under the
-    best constant action), the action's delay (the coupling locks an oscillator to a new offset
-    at 80 1/s, more than half of it within one control step), exploration noise correlated over
-    20 steps (``--noise held --noise-sigma 0.3``, seed 0: 5600 against 5898) or the body's x, y
-    in the observation (``exclude_current_positions_from_observation``, seed 0: 3896). What
-    works best: ``normalize_joint_velocities=True`` with an actor whose squashing passes
-    gradients towards the inside of the box (``--actor-squash inward``): 7246 / 6341 / 6841
-    (0.86x on average, 27-32 % saturated, 11 % on seed 1), above stock TD3 on every seed and
-    above the equal-budget constant search, but still below the best constant action. Either
-    change alone does not: the normalised velocities give 7225 / 603 / 6598 (the middle actor
-    saturated), the inward squashing on the unscaled observation 6898 / 3101 (seeds 0 and 1).
-    Twice the budget (30k steps) does not close the gap either: stock seed 0 6674 (0.84x, 93 %
-    saturated), the best setting's seed 1 7022 (0.88x, 11 % saturated). The trained actors are
-    not constant gaits: even the best setting's actors change their action by about 0.5 per step, a
-    feedback law on the hip states, while the optimum found by the search is one constant
-    action.
-
-    Why the gap stays: the search's optimum is a narrow peak among the constant gaits, and TD3
-    climbs to broad ones. A temporal smoothness term (CAPS, ``--smoothness 1``: the actor also
-    pays ``||pi(s) - pi(s')||``, its Q term divided by ``mean|Q1|``; with the best setting above)
-    turns each actor into a constant action (mean change per step 0.00) and returns 6987 / 7312 /
-    7333 (0.91x, the best of any setting; ``--smoothness 0.2``, seed 0: 4038), but at other
-    gaits than the search's (seed 0 holds about ``[-0.07, -0.16, 0.15, 0.13]``). Holding 48
-    random perturbations (sd 0.1) of each constant action for an episode (``--neighbourhood``):
-    around the search's optimum they return 3716 on average (47 % of it), around the three TD3
-    actions (rounded to 0.01) 4692-4828 (66-70 %), and the best perturbation of a TD3 action
-    reaches 7189-7747. Gradient ascent on the critic from a random start, TD3's way, finds a
-    broad local optimum; the narrow peak took a global search of about 100 episodes. Against
-    the classic gaits of :data:`GAITS` (default design, ``benchmarks/quadruped_fidelity.py``:
-    walk 4030, pace 3051, bound 2806, trot 847) trained policies do win: the best setting and
-    the smoothness term 1.6-1.8x the walk on every seed (stock TD3 1.47x / 1.06x / 0.95x); in
-    the ``tenth`` sweep the C2 individual after its 30 episodes on the default design 4705 /
-    5291 / 4989 (seeds 0-2, its design iteration 0). A ``quick`` run's 4 episodes on a design
-    (one by the population, three its own) are too few (``benchmarks/quadruped_budget.py``,
-    seeds 0-5, 10 evaluation episodes each, the walk 4039 on the same seeds): the individual
-    beats the walk on 1 of 6 seeds after 4 episodes (mean 2658), 2 of 6 after 8 (2946), 3 of 6
-    after 16 (3629). Its returns climb over 10-15 episodes from wherever the population's first
-    episode left it, and seeds that start low stay low longer: the default ``relative`` beta
-    rule compares each return with the design's own moving average, so it does not lower the
-    BC weight because the returns are low (mean beta 0.53 and 0.35 over seeds 1 and 4's 16
-    episodes), and the term ties the policy to its own early data (seeds 1 and 4 after 16
-    episodes: 1682 and 2559; as ``c2_direct_copy``,
-    beta 0, 4316 and 5687; with Eq. 13 as written, ``beta_rule="paper"``, which lowers beta
-    while the return is below its target of 5000, 5029 and 3692; these four from the runs' own
-    2 evaluation episodes). With the paper's settings nothing tried helps at a ``quick`` run's
-    4 episodes: ``beta_rule="paper"`` beats the walk on 1 of 6 seeds (mean 2267; after 8
-    episodes 2 of 6, mean 3358, against the default rule's 2946), and the setting that helps TD3
-    most (``normalize_joint_velocities=True``, ``actor_squash="inward"``) on 2 of 6 (5616 / 4761
-    / -2498 / 464 / -623 / 1198, the runs' own 2 evaluation episodes). Starting the gait at the
-    walk (``zero_action_gait="walk"``; its walk returns 4189, as its walk action, 0, costs
-    nothing) beats it on 1 of 6 seeds (mean 2636), and on 3 of 6 together with those two
-    settings (mean 4154, 0.99x; after 8 episodes 3 of 6, mean 4313, 1.03x; after 16 every
-    seed, 5029-6865, mean 6100, 1.46x, where the default settings reach 3 of 6).
-
-    Why, measured on those runs' training episodes: an untrained actor does not hold the zero
-    action (the population's first episode returns 534-4995 over the six seeds by default,
-    -3361 to 6215 with the walk at zero, where the unscaled velocities swing its output), and the
-    individual's first 1000 updates, on two episodes of data, often wreck the gait it starts
-    with: its second episode returns less than its first on 5 of 6 seeds (seed 0: 4553 -> 365,
-    seed 3: 4770 -> 2696). A BC weight of 0.4-1 does not stop this. What beats the walk at 4
-    episodes is a start at a good gait and a BC term strong enough to hold the individual near
-    it while its critic learns: the walk at zero, a new actor at the zero action (the run setting
-    ``actor_output_init=3e-3``, DDPG's output-layer init), the two TD3 settings above, and a BC
-    weight of 4 (``beta_init=4, beta_max=4``; the default rule then stays at its ceiling).
-    That beats the walk on every seed, 6 of 6 on seeds 0-5 (1.13-1.81x, mean 6694) and 6 of 6
-    on seeds 6-11, held out while the weight was chosen among 0.4, 1, 2 and 4 on seeds 0-5
-    (1.17-1.93x, mean 7098). With a part changed (seeds 0-5, 4 episodes, beats / mean): weight
-    0.4, 1, 2: 3 / 4382, 3 / 4930, 5 / 6058; without ``actor_output_init`` 6 / 5504 (1.01x at
-    worst); without the two TD3 settings 4 / 5152; the weight alone, on the paper's env, 0 /
-    2139 (it holds the individual at its poor start). With the weight at 0.4, the gait-centred
-    start's second episode falls from 3274-3999 to -247..994 on 4 of 6 seeds; with 4 it stays
-    at 3066-4257, and the fourth episode reaches 5080-6584. In whole ``quick`` co-design runs
-    (``benchmarks/experiments/quadruped_settings.toml``, 3 seeds) these settings lift the
-    default design (6142 against 1777) but not the optimized designs (3278 against 2916), so
-    they are not the defaults: the paper's env and C2's beta in [0, 1] are.
 
     | Num | Action | Leg |
     |-----|--------|-----|
@@ -371,29 +224,18 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     At reset the histories repeat the initial joint state and ``prev_action`` is zero.
 
     Three options change what the agent sees, never the simulation or the reward (all off by
-    default, which is the paper's state):
+    default, which is the paper's state; their effect on TD3 is in the findings):
 
     - ``normalize_joint_velocities=True`` divides ``joint_vel`` and ``joint_vel_history`` by
-      ``servo_speed``, which bounds them, so they lie in about [-1, 1]. The servo is slew-rate
-      limited, so these 12 numbers are square waves of +-10.5 rad/s, about 70 times the spread
-      of the hip angles (std 0.15 rad) that carry the same phase and 14 times or more that of
-      every other number that varies; unscaled they dominate a freshly initialised network's
-      first layer. In ``benchmarks/quadruped_td3.py`` (stock TD3, 15k steps, seeds 0-2) it
-      raised the return on seeds 0 and 2 (5898 -> 7225, 3808 -> 6598) and collapsed seed 1 (4274
-      -> 603: the actor saturated, see Action Space); together with an actor whose squashing
-      lets gradients pull it back from +-1 it is the best setting found (see the script).
+      ``servo_speed``, which bounds them, so they lie in about [-1, 1] (unscaled they are square
+      waves of +-10.5 rad/s that dominate a new network's first layer).
     - ``exclude_current_positions_from_observation=True`` leaves out the body's world x and y
       (44 numbers; ``observation_structure`` starts with ``body_z``), as Gymnasium's MuJoCo
-      envs do by default: the reward does not depend on them, but x grows to 7 m in a good
-      episode, so a value network sees inputs it has never been trained on as the policy
-      improves. Alone it did not help stock TD3 (seed 0: 3896 against 5898).
+      envs do by default: the reward does not depend on them.
     - ``include_cpg_state_in_observation=True`` adds the CPG's hidden state before the design
       (58 numbers): ``cpg_phase``, cos and sin of the four oscillator phases, and
       ``cpg_lock_error``, each oscillator's distance (rad, unwrapped, about the mean) from its
-      commanded place, which the linear coupling closes; 2 pi there is a slip under way. It
-      makes the state (nearly) Markov but did not help: with the normalised velocities both seeds
-      tried froze at a corner of the action box (``[1, 1, 1, 1]``, return 1936;
-      ``[1, -1, 1, 1]``, 2064).
+      commanded place, which the linear coupling closes; 2 pi there is a slip under way.
 
     ## Rewards
     ``r_t = (x_{t+1} - x_t) / alpha_1 - alpha_2 ||a_t||^2 + alpha_3`` (paper), with ``x`` the
@@ -427,8 +269,9 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     fall_height_fraction * min(l_front, l_rear)`` (default fraction 0.5: 0.055 m for the
     default robot, standing at 0.08 m).
     Truncated after 1000 steps (registration), or at once with ``info["physics_error"]`` when
-    the simulation state becomes non-finite (the last finite observation is returned; the
-    next reset rebuilds the simulation).
+    the simulation state, the observation or the reward is non-finite or absurd
+    (:func:`c2envs.physics.step_problem`; the last valid observation is returned; the next
+    reset rebuilds the simulation).
 
     ## Design Parameters
     Scale factors in [0.5, 1.5] of the nominal dimensions (``nominal_dimensions``); left and
@@ -620,7 +463,7 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         self._joint_pos_hist = np.zeros((2, 4))
         self._joint_vel_hist = np.zeros((2, 4))
         # The full state, whatever the observation leaves out (step reads x and q).
-        self._last_obs = np.zeros(sum(FULL_STRUCTURE.values()))
+        self._last_valid_obs = np.zeros(sum(FULL_STRUCTURE.values()))
 
     @staticmethod
     def _check_hip_neutral(value: float | str, joint_range: float) -> float | str:
@@ -670,7 +513,8 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         # EzPickle's own __setstate__ builds a temporary env and takes over its attributes;
         # that env's finalizer would then disconnect the client and remove the folder the
         # copy inherited. Building the copy in place gives it its own.
-        self.__init__(*state["_ezpickle_args"], **state["_ezpickle_kwargs"])
+        args, kwargs = ezpickle_state_args(state)
+        self.__init__(*args, **kwargs)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -816,16 +660,16 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         pose, vel, q, qd = self._read_state()
         self._joint_pos_hist = np.stack([q, q])
         self._joint_vel_hist = np.stack([qd, qd])
-        self._last_obs = self._get_obs(pose, vel, q, qd)
-        return self._observe(self._last_obs), {"x_position": pose[0], "y_position": pose[1]}
+        self._last_valid_obs = self._get_obs(pose, vel, q, qd)
+        return self._observe(self._last_valid_obs), {"x_position": pose[0], "y_position": pose[1]}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = np.asarray(action, dtype=np.float64).reshape(4)
         if not np.all(np.isfinite(a)):
             return self._physics_error("non-finite action")
         a = np.clip(a, -1.0, 1.0)
-        x_before = self._last_obs[0]
-        q_prev, qd_prev = self._last_obs[12:16], self._last_obs[16:20]
+        x_before = self._last_valid_obs[0]
+        q_prev, qd_prev = self._last_valid_obs[12:16], self._last_valid_obs[16:20]
         # Offsets varphi and varphi + 2 pi are one gait, but the CPG's linear coupling makes an
         # oscillator slip a full cycle to go from one to the other; the representative nearest
         # the current command avoids that.
@@ -849,7 +693,6 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         self._joint_vel_hist = np.stack([qd_prev, self._joint_vel_hist[0]])
         self._prev_action = a
         obs = self._get_obs(pose, vel, q, qd)
-        self._last_obs = obs
 
         forward = (pose[0] - x_before) / self.alpha_1
         ctrl = -self.alpha_2 * float(a @ a)
@@ -868,11 +711,15 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
             "reward_ctrl": ctrl,
             "reward_constant": self.alpha_3,
         }
+        problem = step_problem(obs, reward)
+        if problem is not None:  # the rule of every c2envs env
+            return self._physics_error(problem)
+        self._last_valid_obs = obs
         return self._observe(obs), float(reward), terminated, False, info
 
     def _physics_error(self, message: str) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         self._sim_broken = True
-        return self._observe(self._last_obs), 0.0, False, True, {"physics_error": message}
+        return self._observe(self._last_valid_obs), 0.0, False, True, {"physics_error": message}
 
     def contact_forces(self) -> np.ndarray:
         """Force of the floor on each part (world frame, N) at the last physics step, normal

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 import yourdfpy
@@ -102,11 +102,6 @@ class QuadrupedDimensions:
         # Feet level: (s + (l_f - l_r) sin n) sin p = (l_r - l_f) cos n cos p.
         return math.atan2(dl * math.cos(neutral), self.hip_spacing - dl * math.sin(neutral))
 
-    @property
-    def standing_pitch(self) -> float:
-        """:meth:`rest_pitch` with the legs perpendicular to the body (hip angles 0)."""
-        return self.rest_pitch(0.0)
-
     def level_pitch(self, max_pitch: float = math.pi / 2) -> float:
         """Rest pitch with vertical legs (hip angle = pitch, so ``sin p = (l_r - l_f) / s``),
         clipped to ``+-max_pitch``; with the clip active the legs are not quite vertical."""
@@ -133,11 +128,6 @@ class QuadrupedDimensions:
             ]
         # z after a rotation by ``pitch`` about y: z' = -x sin(pitch) + z cos(pitch)
         return -min(-x * math.sin(pitch) + z * math.cos(pitch) for x, z in points)
-
-    def as_dict(self) -> dict[str, float]:
-        out = asdict(self)
-        out["total_mass"] = self.total_mass
-        return out
 
 
 # The default robot's mass model and servos (MG90S), shared by the env's constructor.

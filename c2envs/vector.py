@@ -10,11 +10,12 @@ As with ``set_morph``, a new design takes effect at each sub-env's next reset: c
 ``vec_env.reset()`` to start every sub-env on its design now, otherwise each switches at its
 next autoreset.
 
-The vector envs' own ``set_attr("morph", values)`` also works (SB3's through the
-``Monitor`` wrapper too, see :mod:`c2envs.morphology`), but sub-env by sub-env: with one bad
-design, the sub-envs before it have already changed, and an SB3 ``SubprocVecEnv`` worker
-dies on the ``ValueError``. :func:`set_morphs` validates every design first, without raising
-inside the workers.
+Gymnasium's vector ``set_attr("morph", values)`` also works, and SB3's when each sub-env's
+outermost wrapper is a :class:`~c2envs.morphology.MorphWrapper` (``make_vec_env(...,
+wrapper_class=MorphWrapper)``; on SB3's bare ``Monitor`` it sets an attribute nothing reads),
+but sub-env by sub-env: with one bad design, the sub-envs before it have already changed,
+and an SB3 ``SubprocVecEnv`` worker dies on the ``ValueError``. :func:`set_morphs` validates
+every design first, without raising inside the workers, and needs no wrapper.
 """
 
 from __future__ import annotations
@@ -80,7 +81,14 @@ def set_morphs(vec_env: Any, designs: Iterable[MorphLike | None]) -> None:
         raise ValueError("; ".join(problems) + "; no sub-env was changed")
 
     if isinstance(vec_env, gymnasium.vector.VectorEnv):
-        current = base.get_attr("morph")
+        # Gymnasium's set_attr sets every sub-env: one with None gets the design it has
+        # (a pending one, if set, else the active one) back.
+        current = [
+            active if pending is None else pending
+            for active, pending in zip(
+                base.get_attr("morph"), base.get_attr("pending_morph"), strict=True
+            )
+        ]
         base.set_attr(
             "morph",
             [now if new is None else new for now, new in zip(current, designs, strict=True)],

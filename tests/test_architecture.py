@@ -87,6 +87,28 @@ def test_the_private_sb3_counter_the_trainer_restores_still_counts_updates():
     assert model._n_updates == before + 3
 
 
+# Private names of SB3 and Gymnasium: reached only through one adapter module per package.
+PRIVATE_DEPENDENCY_NAMES = re.compile(
+    r"\b(_n_updates|_get_torch_save_params|_last_obs|_logger|_current_progress_remaining"
+    r"|_ezpickle_args|_ezpickle_kwargs)\b"
+)
+ADAPTERS = {"c2algos/_sb3.py", "c2envs/_gymnasium.py"}
+
+
+def test_private_dependency_apis_are_used_in_one_adapter_module_only():
+    offenders = [
+        f"{path.relative_to(ROOT)}:{number}: {line.strip()}"
+        for package in ("c2envs", "c2algos", "c2bench", "benchmarks")
+        for path in sorted((ROOT / package).rglob("*.py"))
+        if str(path.relative_to(ROOT)) not in ADAPTERS
+        for number, line in enumerate(path.read_text().splitlines(), 1)
+        if PRIVATE_DEPENDENCY_NAMES.search(line)
+    ]
+    assert not offenders
+    for adapter in ADAPTERS:  # each says which versions it was checked against
+        assert re.search(r"Checked against \S+ \d+\.\d+", (ROOT / adapter).read_text())
+
+
 RUN_FILE_NAMES = re.compile(
     r"config\.json|identity\.json|designs\.jsonl|episodes\.csv|optuna\.journal|summary\.json"
     r"|state\.pt|\.sha256|bench\.log|probe\.jsonl|best_individual\.zip|^best_design(\.|$)"

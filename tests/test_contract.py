@@ -18,7 +18,8 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
 
 import c2envs
-from c2envs.morphology import MorphOptionsChecker
+from c2envs.morphology import MorphWrapper
+from c2envs.physics import ABSURD, step_problem
 from c2envs.vector import design_env_fns, set_morphs
 
 IDS = list(c2envs.ENV_IDS)  # every registered env follows the contract
@@ -132,7 +133,8 @@ def test_real_numbers_arrays_and_tensors_are_accepted(env_id):
     for value, expected in accepted:
         u.set_morph(u.default_morph)
         u.set_morph(value)
-        assert np.array_equal(u.morph, expected), value
+        pending = u.pending_morph  # None when value is the active design
+        assert np.array_equal(u.morph if pending is None else pending, expected), value
         obs, _ = env.reset(seed=0, options={"morph": value})
         assert np.array_equal(obs[-n:], expected) and obs.dtype == np.float64
         assert np.array_equal(u.validate_morph(value), expected)
@@ -157,7 +159,7 @@ def test_c2envs_works_without_importing_torch():
 def test_a_refused_reset_does_not_restart_the_time_limit(env_id):
     n = n_params(env_id)
     env = gym.make(env_id, max_episode_steps=8)
-    assert isinstance(env, MorphOptionsChecker)  # outermost, added by the registration
+    assert isinstance(env, MorphWrapper)  # outermost, added by the registration
     env.reset(seed=0)
     zero = np.zeros(env.action_space.shape, dtype=np.float32)
     for _ in range(5):
@@ -170,8 +172,8 @@ def test_a_refused_reset_does_not_restart_the_time_limit(env_id):
     assert truncations == [False, False, True]  # at step 8 of the episode, not 3 more later
     # The wrapper is part of the spec: a remade env has it once, and still validates.
     remade = gym.make(env.spec)
-    assert isinstance(remade, MorphOptionsChecker)
-    assert not isinstance(remade.env, MorphOptionsChecker)
+    assert isinstance(remade, MorphWrapper)
+    assert not isinstance(remade.env, MorphWrapper)
     obs, _ = remade.reset(options={"morph": np.full(n, 0.8)})
     assert np.array_equal(obs[-n:], np.full(n, 0.8))
 
@@ -190,10 +192,12 @@ def test_set_morph_mid_episode_takes_effect_at_the_next_reset(env_id):
             env.step(a)
     model = getattr(changed.unwrapped, "model", None)
     changed.unwrapped.set_morph(new)
-    assert np.array_equal(changed.unwrapped.morph, new)
-    assert changed.unwrapped.morph_dict() == dict(
-        zip(changed.unwrapped.morph_names, new, strict=True)
-    )
+    # Pending until the next reset; morph (and get_wrapper_attr) report the active body.
+    assert np.array_equal(changed.unwrapped.pending_morph, new)
+    assert np.array_equal(changed.get_wrapper_attr("pending_morph"), new)
+    assert np.array_equal(changed.unwrapped.morph, np.ones(n))
+    assert np.array_equal(changed.get_wrapper_attr("morph"), np.ones(n))
+    assert changed.unwrapped.morph_dict() == dict.fromkeys(changed.unwrapped.morph_names, 1.0)
     # The episode goes on with the old body, and its observations say so.
     for a in actions[5:]:
         a_step, b_step = changed.step(a), unchanged.step(a)
@@ -203,6 +207,7 @@ def test_set_morph_mid_episode_takes_effect_at_the_next_reset(env_id):
         assert changed.unwrapped.model is model
     # The next reset builds it: the same start as an env made with the design.
     obs, _ = changed.reset(seed=4)
+    assert np.array_equal(changed.unwrapped.morph, new) and changed.unwrapped.pending_morph is None
     made = gym.make(env_id, morph=new)
     assert np.array_equal(obs, made.reset(seed=4)[0])
     assert np.array_equal(changed.step(actions[0])[0], made.step(actions[0])[0])
@@ -241,29 +246,37 @@ def test_a_set_design_is_what_copies_and_export_carry(env_id, tmp_path):
 @pytest.mark.parametrize("env_id", IDS)
 def test_assigning_morph_on_a_wrapper_sets_the_env_design(env_id):
     n = n_params(env_id)
-    env = Monitor(gym.make(env_id))
+    env = gym.make(env_id)
+    assert isinstance(env, MorphWrapper)  # outermost, added by the registration
     env.morph = np.full(n, 0.9)
-    assert np.array_equal(env.unwrapped.morph, np.full(n, 0.9))
-    assert np.array_equal(env.get_wrapper_attr("morph"), np.full(n, 0.9))
+    assert np.array_equal(env.unwrapped.pending_morph, np.full(n, 0.9))
+    assert np.array_equal(env.morph, np.ones(n))  # active until the next reset
     assert "morph" not in vars(env) and "morph" not in vars(env.env)
     assert np.array_equal(env.reset(seed=0)[0][-n:], np.full(n, 0.9))
+    assert np.array_equal(env.morph, np.full(n, 0.9)) and env.pending_morph is None
+    # Gymnasium's documented way through any wrapper, e.g. SB3's Monitor.
+    monitored = Monitor(env)
+    assert monitored.set_wrapper_attr("morph", np.full(n, 1.1))
+    assert "morph" not in vars(monitored)
+    assert np.array_equal(monitored.get_wrapper_attr("pending_morph"), np.full(n, 1.1))
+    assert np.array_equal(monitored.reset(seed=0)[0][-n:], np.full(n, 1.1))
+    with pytest.raises(TypeError, match="MorphWrapper wraps a c2envs env"):
+        MorphWrapper(gym.make("CartPole-v1"))
 
 
-def test_only_morph_of_a_c2envs_env_is_forwarded():
-    env = gym.make("C2HalfCheetah-v0")
-    env.note = 1
-    assert vars(env)["note"] == 1 and not hasattr(env.unwrapped, "note")
-
-    class OwnMorph(gym.Wrapper):
-        morph = None  # declared by the wrapper: its own
-
-    own = OwnMorph(env)
-    own.morph = [1.2] * 6
-    assert own.morph == [1.2] * 6 and np.array_equal(env.unwrapped.morph, np.ones(6))
-
-    other = gym.make("CartPole-v1")
-    other.morph = 3
-    assert vars(other)["morph"] == 3
+def test_importing_c2envs_patches_no_gymnasium_class():
+    code = (
+        "import gymnasium as gym\n"
+        "classes = (gym.Wrapper, gym.Env, gym.ObservationWrapper, gym.ActionWrapper)\n"
+        "before = [dict(vars(c)) for c in classes]\n"
+        "import c2envs, c2envs.vector\n"
+        "assert [dict(vars(c)) for c in classes] == before, 'c2envs changed a gymnasium class'\n"
+        "assert '__setattr__' not in vars(gym.Wrapper)\n"
+        "other = gym.make('CartPole-v1')\n"
+        "other.morph = 3\n"
+        "assert vars(other)['morph'] == 3\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
 
 
 # ---------------------------------------------------------------------------- vector envs
@@ -296,8 +309,12 @@ def test_set_morphs_on_gymnasium_vector_envs_is_all_or_nothing(env_id, mode):
 
 
 def sb3_vec_env(env_id: str, vec_env_cls: type, **kwargs):
-    # Subprocess workers import c2envs through the id's module prefix.
-    return make_vec_env(f"c2envs:{env_id}", n_envs=2, vec_env_cls=vec_env_cls, **kwargs)
+    # Subprocess workers import c2envs through the id's module prefix. MorphWrapper outermost
+    # (outside SB3's Monitor) is what SB3's set_attr("morph", ...) assigns on.
+    return make_vec_env(
+        f"c2envs:{env_id}", n_envs=2, vec_env_cls=vec_env_cls, wrapper_class=MorphWrapper,
+        **kwargs,
+    )  # fmt: skip
 
 
 @pytest.mark.parametrize("env_id", VECTOR_IDS)
@@ -307,6 +324,8 @@ def test_sb3_vec_envs_set_attr_and_set_morphs(env_id, vec_env_cls):
     v = sb3_vec_env(env_id, vec_env_cls)
     # The snippet of issue 14: no longer lands on the Monitor wrapper, unread.
     v.set_attr("morph", [1.4] * n, indices=[1])
+    assert np.array_equal(v.get_attr("morph", indices=[1])[0], np.ones(n))  # active until reset
+    assert np.array_equal(v.get_attr("pending_morph", indices=[1])[0], np.full(n, 1.4))
     obs = v.reset()
     assert np.array_equal(obs[:, -n:], np.stack([np.ones(n), np.full(n, 1.4)]))
     assert np.array_equal(np.stack(v.get_attr("morph")), obs[:, -n:])
@@ -346,7 +365,10 @@ def test_design_env_fns_build_each_sub_env_on_its_design(env_id):
 
 def test_sb3_td3_trains_each_sub_env_on_its_own_design():
     designs = np.array([[0.7] * 6, [1.4] * 6])
-    v = make_vec_env("C2HalfCheetah-v0", n_envs=2, seed=0, env_kwargs={"max_episode_steps": 60})
+    v = make_vec_env(
+        "C2HalfCheetah-v0", n_envs=2, seed=0, env_kwargs={"max_episode_steps": 60},
+        wrapper_class=MorphWrapper,
+    )  # fmt: skip
     set_morphs(v, [designs[0], None])
     v.set_attr("morph", designs[1], indices=[1])
     assert np.array_equal(v.reset()[:, -6:], designs)
@@ -362,3 +384,27 @@ def test_sb3_td3_trains_each_sub_env_on_its_own_design():
     assert np.array_equal(model._last_obs[:, -6:], designs)
     assert np.array_equal(np.stack(v.get_attr("morph")), designs)
     assert np.array_equal(np.stack(v.env_method("get_wrapper_attr", "morph")), designs)
+
+
+# ---------------------------------------------------------------------------- physics errors
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize("value", [1e30, -1e30, 1e12])
+def test_a_huge_action_never_returns_an_absurd_step(env_id, value):
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(np.full(env.action_space.shape, value))
+    if "physics_error" in info:
+        assert truncated and not terminated and reward == 0.0
+    assert np.isfinite(obs).all() and np.abs(obs).max() <= ABSURD
+    assert np.isfinite(reward) and abs(reward) <= ABSURD
+    if env_id == "C2Humanoid-v0":  # a control cost of 0.1 * 17 * 1e60 (issue 27)
+        assert "physics_error" in info and "reward" in info["physics_error"]
+
+
+def test_the_physics_error_rule():
+    assert step_problem(np.ones(3), 1.0) is None
+    assert step_problem(np.r_[1.0, -ABSURD], -ABSURD) is None  # the bound itself is sane
+    assert "non-finite observation at indices [1]" in step_problem([0.0, np.nan], 0.0)
+    assert "observation[2] = 2e+10" in step_problem([0.0, 1.0, 2e10], 0.0)
+    assert "reward -1.7e+60" in step_problem(np.ones(3), -1.7e60)
+    assert "non-finite reward inf" in step_problem(np.ones(3), float("inf"))

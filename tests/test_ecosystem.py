@@ -191,3 +191,59 @@ def test_a_minari_dataset_of_a_run_loads_and_trains_td3bc(smoke_run, tmp_path, m
     model.learn_offline(dataset, gradient_steps=20)
     assert model.n_updates == 20
     assert any(not th.equal(a, b) for a, b in zip(before, model.actor.parameters(), strict=True))
+
+
+# ---------------------------------------------------------------------------- rendering
+HEADLESS = {"PATH": "/usr/bin"}
+
+
+@pytest.mark.parametrize(
+    ("environ", "platform", "libraries", "expected"),
+    [
+        (HEADLESS, "linux", {"EGL", "OSMesa"}, "egl"),
+        (HEADLESS, "linux", {"OSMesa"}, "osmesa"),
+        (HEADLESS, "linux", set(), None),  # nothing to choose: Gymnasium's own search
+        ({**HEADLESS, "MUJOCO_GL": "glfw"}, "linux", {"EGL"}, None),  # the user's choice
+        ({**HEADLESS, "MUJOCO_GL": "osmesa"}, "linux", {"EGL", "OSMesa"}, None),
+        ({**HEADLESS, "DISPLAY": ":0"}, "linux", {"EGL"}, None),  # GLFW opens a window
+        ({**HEADLESS, "WAYLAND_DISPLAY": "wayland-0"}, "linux", {"EGL"}, None),
+        ({**HEADLESS, "PYOPENGL_PLATFORM": "osmesa"}, "linux", {"EGL", "OSMesa"}, "osmesa"),
+        ({**HEADLESS, "PYOPENGL_PLATFORM": "egl"}, "linux", {"OSMesa"}, None),
+        (HEADLESS, "darwin", {"EGL"}, None),  # macOS renders without a DISPLAY
+    ],
+)
+def test_the_headless_gl_backend_choice(environ, platform, libraries, expected):
+    from c2envs.rendering import choose_gl_backend
+
+    assert choose_gl_backend(environ, platform, libraries.__contains__) == expected
+
+
+def test_rendering_works_headless_without_mujoco_gl(tmp_path):
+    # The README's snippet in a process without MUJOCO_GL and without a display; EGL is
+    # installed here (CI installs libegl for it).
+    code = textwrap.dedent(
+        """
+        import os, gymnasium as gym, numpy as np, c2envs
+        from gymnasium.utils.env_checker import check_env
+        env = gym.make("C2HalfCheetah-v0", render_mode="rgb_array", morph=[1.0, 0.5] * 3)
+        env.reset(seed=0)
+        frame = env.render()
+        assert frame.shape == (480, 480, 3) and frame.std() > 0, frame.shape
+        print(os.environ["MUJOCO_GL"])
+        check_env(env.unwrapped)  # the render check included: every mode this process has
+        try:
+            gym.make("C2Hopper-v0", render_mode="human")
+        except ValueError as exc:
+            assert "needs a display" in str(exc)
+        else:
+            raise AssertionError("human mode without a display was not refused")
+        """
+    )
+    environ = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
+    environ.pop("WAYLAND_DISPLAY", None)
+    done = subprocess.run(
+        [sys.executable, "-W", "ignore", "-c", code],
+        env=environ, cwd=tmp_path, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split() == ["egl"]

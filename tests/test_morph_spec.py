@@ -13,7 +13,10 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.envs.mujoco.hopper_v5 import HopperEnv
+from gymnasium.envs.mujoco.inverted_double_pendulum_v5 import InvertedDoublePendulumEnv
+from gymnasium.envs.mujoco.reacher_v5 import ReacherEnv
 from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
@@ -30,7 +33,7 @@ from c2envs import (
     swimmer,
     walker2d,
 )
-from c2envs.morphology import MorphOptionsChecker
+from c2envs.morphology import MorphWrapper
 
 # The README's "Your own robot" section shows exactly this code.
 YOUR_OWN_ROBOT = '''
@@ -146,7 +149,7 @@ def test_your_own_robot_runs_and_follows_the_contract(crawler):
     assert np.array_equal(u.morph_space.high, [1.3, 1.5, 2.0])
     assert u.observation_structure == {"qpos": 4, "qvel": 5, "morph": 3}  # no rootx
     assert env.spec.max_episode_steps == 500
-    assert isinstance(env, MorphOptionsChecker)  # as for the built-in ids
+    assert isinstance(env, MorphWrapper)  # as for the built-in ids
     model, stock = u.model, gym.make("Crawler-v0").unwrapped.model
     torso, front, back = (model.geom(n).id for n in ("torso", "front_leg", "back_leg"))
     # body_length 1.2: the box is longer along x, the legs sit at its new ends.
@@ -223,6 +226,47 @@ def test_make_morph_env_on_a_v5_class_follows_the_contract():
         check_envs(gym.make("TestHopperLeg-v0", morph=design))
     with pytest.raises(TypeError, match="MujocoEnv"):
         make_morph_env(dict, spec)
+
+
+REACHER_SPEC = {
+    "upper_arm": {"capsules": ["link0"], "bodies": ["body1"]},
+    "forearm": {"capsules": ["link1"], "bodies": ["fingertip"]},
+}
+PENDULUM_SPEC = {
+    "pole": {"capsules": ["cpole"], "bodies": ["pole2"]},
+    "pole2": {"capsules": ["cpole2"]},
+}
+
+
+@pytest.mark.parametrize(
+    ("base", "spec", "n_phys"),
+    [(ReacherEnv, REACHER_SPEC, 10), (InvertedDoublePendulumEnv, PENDULUM_SPEC, 9)],
+)
+def test_gymnasium_classes_without_an_observation_structure_are_supported(base, spec, n_phys):
+    env_id = f"Test{base.__name__}-v0"
+    c2envs.register_morph_env(env_id, base, spec, max_episode_steps=20)
+    env = gym.make(env_id, morph=[1.3, 0.7])
+    u = env.unwrapped
+    assert u.observation_structure == {"observation": n_phys, "morph": 2}
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (n_phys + 2,) and obs[-2:].tolist() == [1.3, 0.7]
+    stock, scaled = base().model, u.model
+    link = u.segment_geoms()["upper_arm" if base is ReacherEnv else "pole"]
+    assert scaled.geom_size[link, 1] == pytest.approx(1.3 * stock.geom_size[link, 1])
+    for design in (None, [0.6, 1.4]):
+        check_envs(gym.make(env_id, morph=design))
+
+
+def test_a_class_the_contract_cannot_use_is_refused_at_registration():
+    class NoObservation(MujocoEnv):  # a MujocoEnv without _get_obs: nothing to append to
+        def step(self, action):
+            raise NotImplementedError
+
+    with pytest.raises(
+        TypeError, match=r"^base must be an MJCF path or a gymnasium MujocoEnv .*_get_obs"
+    ):
+        c2envs.register_morph_env("TestNoObservation-v0", NoObservation, REACHER_SPEC)
+    assert "TestNoObservation-v0" not in gym.registry
 
 
 # ---------------------------------------------------------------------------- bad specs

@@ -183,7 +183,9 @@ def test_env_checkers(env_id, design):
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=".*infinity")  # as the v5 envs
         warnings.filterwarnings("ignore", message=".*symmetric and normalized")  # Humanoid
-        check_env(gym.make(env_id, morph=morph).unwrapped, skip_render_check=True)
+        # With the render check (each of the env's render modes; headless, they leave out
+        # "human", see c2envs.rendering).
+        check_env(gym.make(env_id, morph=morph, render_mode="rgb_array").unwrapped)
         sb3_check_env(gym.make(env_id, morph=morph).unwrapped)
 
 
@@ -371,25 +373,29 @@ def test_invalid_designs_raise_and_leave_the_env_usable(env_id):
     ids=["small", "large", "short-long", "long-short"],
 )
 def test_extreme_half_cheetahs_stay_finite(morph):
-    env = gym.make("C2HalfCheetah-v0", morph=morph)
-    env.reset(seed=0)
-    env.action_space.seed(0)
-    for _ in range(1000):
-        obs, reward, _, truncated, info = env.step(env.action_space.sample())
-        assert "physics_error" not in info and np.isfinite(obs).all() and np.isfinite(reward)
-    assert truncated  # the 1000-step time limit
+    ends = random_steps_stay_finite("C2HalfCheetah-v0", morph, 1000)
+    assert ends == [1000]  # never terminated: only the 1000-step time limit
 
 
 @pytest.mark.parametrize("morph", [np.full(8, 0.5), np.full(8, 1.5), np.tile([1.5, 0.5], 4)])
 def test_extreme_ants_stay_finite(morph):
-    env = gym.make("C2Ant-v0", morph=morph)
+    random_steps_stay_finite("C2Ant-v0", morph, 1000)
+
+
+def random_steps_stay_finite(env_id: str, morph: np.ndarray, steps: int) -> list[int]:
+    """Step ``steps`` seeded random actions (resetting at each episode end), asserting that
+    every step is finite and no physics error; the step numbers at which episodes ended."""
+    env = gym.make(env_id, morph=morph)
     env.reset(seed=0)
     env.action_space.seed(0)
-    for _ in range(1000):
+    ends = []
+    for step in range(1, steps + 1):
         obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
         assert "physics_error" not in info and np.isfinite(obs).all() and np.isfinite(reward)
         if terminated or truncated:
+            ends.append(step)
             env.reset()
+    return ends
 
 
 @pytest.mark.parametrize("env_id", ALL_IDS)

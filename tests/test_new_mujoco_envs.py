@@ -16,6 +16,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from test_mujoco_envs import random_steps_stay_finite
 
 import c2envs
 
@@ -198,14 +199,7 @@ def test_extreme_designs_stay_finite(env_id, corner):
     morph = {"small": np.full(n, 0.5), "large": np.full(n, 1.5)}.get(
         corner, np.resize([1.5, 0.5], n)
     )
-    env = gym.make(env_id, morph=morph)
-    env.reset(seed=0)
-    env.action_space.seed(0)
-    for _ in range(300):
-        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
-        assert "physics_error" not in info and np.isfinite(obs).all() and np.isfinite(reward)
-        if terminated or truncated:
-            env.reset()
+    random_steps_stay_finite(env_id, morph, 300)
 
 
 @pytest.mark.parametrize("env_id", NEW)

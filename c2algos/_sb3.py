@@ -1,0 +1,75 @@
+"""The one place where c2algos relies on Stable-Baselines3 internals that are not public API.
+
+Checked against Stable-Baselines3 2.9.2 (``pyproject.toml`` requires
+``stable-baselines3>=2.4,<3``; these names are unchanged from 2.0 to 2.9). If SB3 renames
+one, only this module changes; ``tests/test_offline.py`` and ``tests/test_codesign.py``
+(save/load, ``learn_offline``, the co-design loop) fail first. Each access says why
+c2algos needs it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import TypeVar
+
+import numpy as np
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.utils import configure_logger
+
+Algorithm = TypeVar("Algorithm", bound=type[BaseAlgorithm])
+
+
+def n_updates(model: BaseAlgorithm) -> int:
+    """SB3's count of gradient steps (``_n_updates``), saved and restored by ``save``/``load``.
+
+    The TD3 family delays the actor update by it (``policy_delay``), as SB3's TD3 does, and
+    code that calls ``train()`` directly (the co-design loop) reads and sets it.
+    """
+    return model._n_updates
+
+
+def set_n_updates(model: BaseAlgorithm, value: int) -> None:
+    """Set SB3's gradient-step count (see :func:`n_updates`)."""
+    model._n_updates = int(value)
+
+
+def last_obs(model: BaseAlgorithm) -> np.ndarray | dict[str, np.ndarray] | None:
+    """The observation SB3's rollout continues from (``_last_obs``), ``None`` before the first
+    reset: ``learn()`` resets the env exactly when it is ``None`` or the count restarts."""
+    return model._last_obs
+
+
+def logger(model: BaseAlgorithm) -> Logger:
+    """The model's logger (``_logger``), configured as ``learn()`` would if it is not yet.
+
+    SB3 configures it only inside ``learn()``; a model trained by calling ``train()`` or
+    ``learn_offline`` directly would fail on its first ``logger.record``.
+    """
+    if not hasattr(model, "_logger"):
+        model._logger = configure_logger(model.verbose, model.tensorboard_log, type(model).__name__)
+    return model._logger
+
+
+def set_progress_remaining(model: BaseAlgorithm, remaining: float) -> None:
+    """Set SB3's ``_current_progress_remaining`` (1 -> 0), which learning-rate schedules read:
+    ``learn_offline`` has no env steps for SB3 to count it by."""
+    model._current_progress_remaining = float(remaining)
+
+
+def saves_torch_state(*names: str) -> Callable[[Algorithm], Algorithm]:
+    """Class decorator: SB3's ``save``/``load`` keep the ``state_dict`` of ``names``.
+
+    SB3 asks an algorithm which torch objects to save through the private hook
+    ``_get_torch_save_params`` (``(state_dicts, other_tensors)``); an algorithm with more
+    networks or optimizers than SB3's own (BCQ's VAE) lists them here.
+    """
+
+    def decorate(cls: Algorithm) -> Algorithm:
+        def _get_torch_save_params(self: BaseAlgorithm) -> tuple[list[str], list[str]]:
+            return list(names), []
+
+        cls._get_torch_save_params = _get_torch_save_params  # type: ignore[method-assign]
+        return cls
+
+    return decorate
