@@ -199,6 +199,7 @@ class RunConfig:
         default_of(BetaController, "rule"),
         "update rule of the adaptive BC weight (c2algos.beta; 'paper': Eq. 13 as written)",
         choices=_beta_rules,
+        legacy="paper",  # 0.1.0 had no rules: Eq. 13 as written
     )
     q_normaliser: str = hp(
         default_of(AdaptiveBCTD3, "q_normaliser"),
