@@ -2,9 +2,9 @@
 
 Checked against Stable-Baselines3 2.9.2 (``pyproject.toml`` requires
 ``stable-baselines3>=2.4,<3``; these names are unchanged from 2.0 to 2.9). If SB3 renames
-one, only this module changes; ``tests/test_offline.py`` and ``tests/test_codesign.py``
-(save/load, ``learn_offline``, the co-design loop) fail first. Each access says why
-c2algos needs it.
+one, only this module changes, and ``tests/test_architecture.py`` (each access on stock SB3
+TD3), ``tests/test_offline.py`` and ``tests/test_bcq.py`` (save/load, ``learn_offline``) fail
+first. Each access says why c2algos needs it.
 """
 
 from __future__ import annotations

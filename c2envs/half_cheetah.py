@@ -122,7 +122,8 @@ class C2HalfCheetahEnv(MujocoMorphologyMixin, HalfCheetahEnv):
     ### Truncation
     After 1000 steps (``max_episode_steps``), or at once when MuJoCo reports a numerical
     failure (NaN/Inf/huge ``qpos``, ``qvel``, ``qacc`` or ``ctrl``, or any other MuJoCo
-    warning) during the step or the reward is not finite (an ``inf`` or NaN action): then
+    warning) during the step, or the observation or reward is not finite or beyond 1e10 (an
+    ``inf``, NaN or huge action; :func:`c2envs.physics.step_problem`): then
     ``info["physics_error"]`` describes it (the other ``info`` entries are not meaningful),
     the observation is the last valid one and the reward is 0.
 

@@ -81,10 +81,10 @@ class C2HopperEnv(MujocoMorphologyMixin, HopperEnv):
     and state ranges do not depend on the design.
 
     ### Truncation
-    After 1000 steps (``max_episode_steps``), or at once when MuJoCo reports a numerical
-    failure during the step or the reward is not finite (an ``inf`` or NaN action): then
-    ``info["physics_error"]`` describes it, the observation is the last valid one, the
-    reward is 0 and ``terminated`` is False.
+    After 1000 steps (``max_episode_steps``), or at once when MuJoCo reports a numerical failure
+    during the step, or the observation or reward is not finite or beyond 1e10 (an ``inf``, NaN
+    or huge action): then ``info["physics_error"]`` describes it, the observation is the last
+    valid one, the reward is 0 and ``terminated`` is False.
 
     ## Rendering
     ``rgb_array`` and ``depth_array`` frames come from a tracking camera (MuJoCo's

@@ -93,9 +93,10 @@ class C2HumanoidEnv(MujocoMorphologyMixin, HumanoidEnv):
     "fallen" while standing, long legs are while kneeling.
 
     ### Truncation
-    After 1000 steps, or at once when MuJoCo reports a numerical failure or the reward is
-    not finite (an ``inf`` or NaN action): ``info["physics_error"]`` describes it, the
-    observation is the last valid one, the reward 0 and ``terminated`` False.
+    After 1000 steps, or at once when MuJoCo reports a numerical failure, or the observation or
+    reward is not finite or beyond 1e10 (an ``inf``, NaN or huge action):
+    ``info["physics_error"]`` describes it, the observation is the last valid one, the reward 0
+    and ``terminated`` False.
 
     ## Rendering
     ``rgb_array`` and ``depth_array`` frames come from a tracking camera (MuJoCo's

@@ -62,9 +62,10 @@ class C2SwimmerEnv(MujocoMorphologyMixin, SwimmerEnv):
     The swimmer never terminates.
 
     ### Truncation
-    After 1000 steps, or at once when MuJoCo reports a numerical failure or the reward is
-    not finite (an ``inf`` or NaN action): ``info["physics_error"]`` describes it, the
-    observation is the last valid one and the reward 0.
+    After 1000 steps, or at once when MuJoCo reports a numerical failure, or the observation or
+    reward is not finite or beyond 1e10 (an ``inf``, NaN or huge action):
+    ``info["physics_error"]`` describes it, the observation is the last valid one and the reward
+    0.
 
     ## Rendering
     ``rgb_array`` and ``depth_array`` frames come from a tracking camera (MuJoCo's

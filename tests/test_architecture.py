@@ -75,16 +75,23 @@ def test_no_import_circle_in_the_application():
 
 
 def test_the_private_sb3_counter_the_trainer_restores_still_counts_updates():
-    """The trainer saves and restores SB3's private ``_n_updates`` (TD3's policy-delay clock):
-    pinned SB3 < 3 in pyproject.toml, and this test fails loudly if the name goes away."""
+    """The trainer saves and restores SB3's private ``_n_updates`` (TD3's policy-delay clock),
+    through c2algos._sb3: pinned SB3 < 3 in pyproject.toml, and this test fails loudly if the
+    adapter's names go away (on stock SB3 TD3)."""
     import gymnasium as gym
     from stable_baselines3 import TD3
 
+    from c2algos import _sb3
+
     model = TD3("MlpPolicy", gym.make("Pendulum-v1"), learning_starts=0, buffer_size=100)
+    assert _sb3.last_obs(model) is None  # before learn() resets the env
     model.learn(20)
-    before = model._n_updates
+    assert _sb3.last_obs(model).shape == (1, 3) and _sb3.logger(model) is model.logger
+    before = _sb3.n_updates(model)
     model.train(gradient_steps=3, batch_size=8)
-    assert model._n_updates == before + 3
+    assert _sb3.n_updates(model) == before + 3
+    _sb3.set_progress_remaining(model, 0.25)
+    assert model._current_progress_remaining == 0.25
 
 
 # Private names of SB3 and Gymnasium: reached only through one adapter module per package.
