@@ -98,6 +98,14 @@ class Row:
         if not ok:
             self.failures.append(f"{label}: {detail}"[:300])
 
+    def attempt(self, label: str, check: Callable[[], tuple[bool, str]]) -> None:
+        """Run one case; an exception of the harness itself counts as not held."""
+        try:
+            ok, detail = check()
+        except Exception as err:  # noqa: BLE001 - reported, and the row goes on
+            ok, detail = False, f"{type(err).__name__}: {err}"
+        self.case(label, ok, detail)
+
 
 def run_args(out: Path, seed: int = 1, env: str = HC, **overrides: Any) -> list[str]:
     values = {**TINY, **overrides}
@@ -489,18 +497,24 @@ def row_corruption(bench: Bench) -> Row:
         "checkpoints deleted (starts over)": (_no_checkpoints, recovers),
     }
     for label, (damage, expected) in cases.items():
-        out = bench.copy("hc1")
-        damage(out)
-        before = snapshot(out)
-        code, err = c2([*run_args(out), "--resume"])
-        if expected == refused:
-            ok = code == 2 and one_clean_line(err) and snapshot(out) == before
-        else:
-            ok = code == 0 and results(out) == reference and not list(out.rglob(".*.tmp"))
-            ok = ok and RunDirectory(out).best_policy.exists()
-        ok = ok and not bench.marker.exists()
-        row.case(label, ok, f"expected {expected}; exit {code}: {err.strip()[-200:]}")
+        row.attempt(label, lambda d=damage, e=expected: _damaged_resume(bench, d, e, reference))
     return row
+
+
+def _damaged_resume(
+    bench: Bench, damage: Callable[[Path], None], expected: str, reference: Any
+) -> tuple[bool, str]:
+    out = bench.copy("hc1")
+    damage(out)
+    before = snapshot(out)
+    code, err = c2([*run_args(out), "--resume"])
+    if expected == "refused":
+        ok = code == 2 and one_clean_line(err) and snapshot(out) == before
+    else:
+        ok = code == 0 and results(out) == reference and not list(out.rglob(".*.tmp"))
+        ok = ok and RunDirectory(out).best_policy.exists()
+    ok = ok and not bench.marker.exists()
+    return ok, f"expected {expected}; exit {code}: {err.strip()[-200:]}"
 
 
 # ----------------------------------------------------------------------------- crafted
@@ -538,7 +552,8 @@ def _craft_zips(out: Path, marker: Path) -> None:
                 archive.writestr(name, content)
 
 
-def _craft_class(out: Path) -> None:
+def _craft_class(out: Path, marker: Path) -> None:
+    """Every design record names a class of the module that leaves the marker."""
     rundir = RunDirectory(out)
     records = rundir.read_designs()
     rundir.designs.write_text(
@@ -546,7 +561,8 @@ def _craft_class(out: Path) -> None:
     )
 
 
-def _craft_env_id(out: Path) -> None:
+def _craft_env_id(out: Path, marker: Path) -> None:
+    """``config.json`` names an env id of the module that leaves the marker."""
     rundir = RunDirectory(out)
     rundir.config.write_text(json.dumps({**rundir.read_config(), "env_id": f"{EVIL}:{HC}"}))
 
@@ -560,35 +576,49 @@ def row_crafted(bench: Bench) -> Row:
         ("env_id naming a module", _craft_env_id, ("eval", "export", "report")),
     ]:
         for command in commands:
-            bench.marker.unlink(missing_ok=True)
-            sys.modules.pop(EVIL, None)
-            out = bench.copy("hc1", unfinish=False)
-            craft(out) if craft is not _craft_zips else craft(out, bench.marker)
-            if command == "eval":
-                code, err = c2(["eval", str(out), "--episodes", "1"])
-            elif command == "export":
-                code, err = c2(["export-dataset", str(out), str(out.parent / "datasets")])
-            else:
-                code, err = c2(["bench", "report", str(out.parent), "--no-plots"])
-            ok = not bench.marker.exists() and EVIL not in sys.modules and "Traceback" not in err
-            row.case(f"{label}: c2 {command}", ok, f"exit {code}: {err.strip()[-200:]}")
+            row.attempt(f"{label}: c2 {command}", lambda c=craft, m=command: _crafted(bench, c, m))
     for label, attr in [("checkpoints/episodes", "chunks"), ("the design table", "designs")]:
-        out = bench.copy("hc1")
-        path = getattr(RunDirectory(out), attr)
-        outside = out.parent / f"outside-{attr}"
-        shutil.move(path, outside)
-        path.symlink_to(outside)
-        before, outside_before = snapshot(out), snapshot(out.parent)
-        code, err = c2([*run_args(out), "--resume"])
-        ok = code == 2 and one_clean_line(err) and "outside the run directory" in err
-        ok = ok and snapshot(out) == before and snapshot(out.parent) == outside_before
-        row.case(f"{label} a symlink out of the run: c2 run --resume", ok, f"exit {code}: {err}")
+        row.attempt(
+            f"{label} a symlink out of the run: c2 run --resume",
+            lambda a=attr: _symlinked(bench, a),
+        )
+    row.attempt("a run folder that is a symlink: c2 bench report", lambda: _symlinked_run(bench))
+    return row
+
+
+def _crafted(bench: Bench, craft: Callable[[Path, Path], None], command: str) -> tuple[bool, str]:
+    bench.marker.unlink(missing_ok=True)
+    sys.modules.pop(EVIL, None)
+    out = bench.copy("hc1", unfinish=False)
+    craft(out, bench.marker)
+    if command == "eval":
+        code, err = c2(["eval", str(out), "--episodes", "1"])
+    elif command == "export":
+        code, err = c2(["export-dataset", str(out), str(out.parent / "datasets")])
+    else:
+        code, err = c2(["bench", "report", str(out.parent), "--no-plots"])
+    ok = not bench.marker.exists() and EVIL not in sys.modules and "Traceback" not in err
+    return ok, f"exit {code}: {err.strip()[-200:]}"
+
+
+def _symlinked(bench: Bench, attr: str) -> tuple[bool, str]:
+    out = bench.copy("hc1")
+    path = getattr(RunDirectory(out), attr)
+    outside = out.parent / f"outside-{attr}"
+    shutil.move(path, outside)
+    path.symlink_to(outside)
+    before, outside_before = snapshot(out), snapshot(out.parent)
+    code, err = c2([*run_args(out), "--resume"])
+    ok = code == 2 and one_clean_line(err) and "outside the run directory" in err
+    ok = ok and snapshot(out) == before and snapshot(out.parent) == outside_before
+    return ok, f"exit {code}: {err}"
+
+
+def _symlinked_run(bench: Bench) -> tuple[bool, str]:
     root = bench.fresh("symlinked-report")
     shutil.copytree(bench.reference("hc1"), root / HC / "c2" / "seed1")
     (root / HC / "c2" / "seed2").symlink_to(bench.reference("hc2"))
-    ok, detail = _listed(root, f"{HC}/c2/seed2")
-    row.case("a run folder that is a symlink: c2 bench report", ok, detail)
-    return row
+    return _listed(root, f"{HC}/c2/seed2")
 
 
 # ----------------------------------------------------------------------------- leaderboard
@@ -671,14 +701,19 @@ def row_leaderboard(bench: Bench) -> Row:
         ),
     }
     for label, damage in cases.items():
-        root = bench.fresh("report")
-        shutil.copytree(bench.reference("hc1"), root / HC / "c2" / "seed1")
-        run = root / place
-        shutil.copytree(bench.reference("hc2"), run)
-        damage(RunDirectory(run))
-        ok, detail = _listed(root, place)
-        row.case(label, ok, detail)
+        row.attempt(label, lambda d=damage: _inconsistent_report(bench, d, place))
     return row
+
+
+def _inconsistent_report(
+    bench: Bench, damage: Callable[[RunDirectory], Any], place: str
+) -> tuple[bool, str]:
+    root = bench.fresh("report")
+    shutil.copytree(bench.reference("hc1"), root / HC / "c2" / "seed1")
+    run = root / place
+    shutil.copytree(bench.reference("hc2"), run)
+    damage(RunDirectory(run))
+    return _listed(root, place)
 
 
 # ----------------------------------------------------------------------------- main
