@@ -54,7 +54,7 @@ The rules (:data:`RULES`, the registry that configuration code validates against
     design and keeps the run's best and scale. An affine change of the rewards
     (``R -> a R + b``, ``a > 0``) gives the same beta trajectory.
 ``"relative"``
-    (the default up to 0.2.0; the committed runs made with it name it in their ``config.json``)
+    (the default up to 0.2.0; the committed runs made with it name it in their saved config)
     Eq. 13's two terms in units of the design's own returns, applied to a fixed base instead of
     accumulated. ``R_target`` is the design's running reference ``m`` (an exponential moving
     average of its returns, coefficient ``ema_coef``, seeded with the first return), the scale

@@ -16,7 +16,7 @@ here).
 
 A field added after runs were saved whose default is not what those runs did carries a
 ``legacy`` value: :meth:`RunConfig.from_saved` reads a saved config that lacks the key with it,
-so an old ``config.json`` still says what ran.
+so an old saved config still says what ran.
 """
 
 from __future__ import annotations
@@ -277,7 +277,7 @@ class RunConfig:
 
     @classmethod
     def from_saved(cls, values: dict[str, Any]) -> RunConfig:
-        """A validated config from a run's saved config (``config.json``): a field the saved
+        """A validated config from a run's saved config (the run directory's): a field the saved
         config lacks (the run predates it) takes its ``legacy`` value, what that run did."""
         return cls.from_dict(saved_values(values, defaults=False))
 

@@ -482,7 +482,7 @@ class SearchSpec:
     Args:
         name: its key (``MethodSpec.search``).
         description: one line for help texts.
-        source: what ``designs.jsonl`` records as the design's ``source``.
+        source: what the design record gives as the design's ``source``.
         needs_surrogate: whether it reads ``request.surrogate`` (without one, before any data,
             the loop takes a uniformly random design instead).
         propose: ``request -> design`` (a ``[d]`` array inside ``[low, high]``).
