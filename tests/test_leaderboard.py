@@ -339,21 +339,34 @@ def test_shipped_experiments_validate_against_the_registries() -> None:
     assert tenth["halfcheetah"].envs == (HC,) and len(tenth["halfcheetah"].seeds) == 5
     assert tenth["halfcheetah"].env_kwargs == {"mass_model": "fixed_total"}
     assert tenth["quadruped"].envs == (QUAD,) and len(tenth["quadruped"].seeds) == 3
-    for group in tenth.values():
-        assert group.profile == "tenth" and group.methods == ("c2", "coadapt_tb", "random")
+    five = {"c2", "coadapt_tb", "coadapt_tp", "coadapt_sp", "random"}  # the paper's table
+    assert set(tenth["halfcheetah"].methods) == five | {"c2_direct_copy", "c2_official"}
+    assert set(tenth["quadruped"].methods) == set(tenth["ant"].methods) == five
+    old = {"beta_rule": "relative", "q_normaliser": "policy"}  # 0.2.0's defaults
+    for name, group in tenth.items():
+        assert group.profile == "tenth"
+        if group.reference_group is None:  # new runs: the new defaults and the probe
+            assert group.config_overrides("c2") == {"probe_designs": 16}, name
+        else:  # the control arms hold 0.2.0's runs, pinned to what they did
+            assert group.config_overrides("c2") == old, name
+            assert group.methods == ("c2", "coadapt_tb", "random")
     groups = {g.name: g for g in load_experiment(EXPERIMENTS / "ablations.toml").groups}
-    # The beta-rule control repeats the initialisation protocol with only the rule changed.
-    control = groups.pop("beta_official")
-    assert control.ablation is None and control.methods == ("c2",)
-    assert control.seeds == groups["initialisation"].seeds == (0, 1, 2, 3, 4)
-    assert control.config_overrides("c2") == {
-        **groups["initialisation"].config_overrides("c2"),
+    # The beta-rule controls repeat the initialisation protocol with only the rule changed.
+    official, relative = groups.pop("beta_official"), groups.pop("beta_relative")
+    adaptive = groups["initialisation"].config_overrides("c2")
+    assert (adaptive["beta_rule"], adaptive["q_normaliser"]) == ("derived", "data")
+    assert relative.config_overrides("c2") == {**adaptive, **old}
+    assert official.config_overrides("c2") == {
+        **relative.config_overrides("c2"),
         "beta_rule": "official",
         "beta_target_return": 10000.0,
     }
-    assert control.env_kwargs == groups["initialisation"].env_kwargs
-    assert control.reference_group == "initialisation"  # its report sets the two side by side
-    assert ("c2", "initialisation/c2_direct_copy") in control.compare
+    for control in (official, relative):
+        assert control.ablation is None and control.methods == ("c2",)
+        assert control.seeds == groups["initialisation"].seeds == (0, 1, 2, 3, 4)
+        assert control.env_kwargs == groups["initialisation"].env_kwargs
+        assert control.reference_group == "initialisation"  # the report sets them side by side
+        assert ("c2", "initialisation/c2_direct_copy") in control.compare
     ablations = groups
     assert {g.ablation for g in ablations.values()} == set(PAPER_ABLATIONS)
     for group in ablations.values():
