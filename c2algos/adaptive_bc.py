@@ -1,9 +1,11 @@
 """TD3 with an adaptive behaviour-cloning term: the individual network of C2 (Eqs. 12 and 13).
 
-The actor loss is TD3+BC's (the same code, :func:`c2algos.td3bc.td3bc_actor_loss`, same Q
-normalisation) with the weight ``beta`` of a :class:`~c2algos.beta.BetaController`, which moves
-once per finished episode (by default with the scale-free ``"relative"`` rule, see
-:mod:`c2algos.beta`).
+The actor loss is TD3+BC's (the same code, :func:`c2algos.td3bc.td3bc_actor_loss`) with the
+weight ``beta`` of a :class:`~c2algos.beta.BetaController`, which moves once per finished
+episode (by default with the ``"derived"`` rule: Eq. 13 with a target and a scale taken from the
+run, see :mod:`c2algos.beta`), and, as Eq. 12 writes it and the official C2 code computes it,
+the Q normaliser ``mean |Q1(s_i, a_i)|`` over the batch's data actions (``q_normaliser="data"``;
+TD3+BC's population uses ``mean |Q1(s, pi(s))|``, Fujimoto's and the official population's).
 """
 
 from __future__ import annotations
@@ -36,11 +38,12 @@ class AdaptiveBCTD3(BCRegularisedTD3):
         env: the env, or None (then pass ``observation_space`` and ``action_space``).
         beta_controller: a :class:`~c2algos.beta.BetaController` (held, not copied), or the
             keyword arguments to build one; None: ``BetaController()``, the default
-            ``"relative"`` rule, which needs no target return. SB3's ``load()`` replaces it with
+            ``"derived"`` rule, which needs no target return. SB3's ``load()`` replaces it with
             the saved controller.
+        q_normaliser: ``"data"`` (default, Eq. 12: ``mean |Q1(s_i, a_i)|``) or ``"policy"``
+            (``mean |Q1(s, pi(s))|``), see :mod:`c2algos.td3bc`.
         kwargs: the arguments of :class:`~c2algos.td3bc.BCRegularisedTD3` (those of SB3's
-            ``TD3``, plus ``q_normaliser``, ``precision``, ``observation_space``,
-            ``action_space``).
+            ``TD3``, plus ``precision``, ``observation_space``, ``action_space``).
     """
 
     _bc_weight_name = "beta"
@@ -50,6 +53,7 @@ class AdaptiveBCTD3(BCRegularisedTD3):
         policy: str | type[TD3Policy],
         env: GymEnv | str | None = None,
         beta_controller: BetaController | dict[str, Any] | None = None,
+        q_normaliser: str = "data",
         **kwargs: Any,
     ):
         if beta_controller is None:
@@ -59,7 +63,7 @@ class AdaptiveBCTD3(BCRegularisedTD3):
         self.beta_controller = beta_controller
         # Running return of each sub-env's current episode in learn().
         self._episode_returns: np.ndarray | None = None
-        super().__init__(policy, env, **kwargs)
+        super().__init__(policy, env, q_normaliser=q_normaliser, **kwargs)
 
     @property
     def bc_weight(self) -> float:

@@ -81,6 +81,9 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
         actor_output_init: half-width ``w`` of a uniform ``U(-w, w)`` init of the actor's output
             layer, weights and bias (Lillicrap et al., 2016, DDPG: 3e-3), so that a new actor's
             actions are near 0; None (default) keeps SB3's init.
+        grad_clamp: clamp every element of the actor's and the critics' gradients to
+            ``[-grad_clamp, grad_clamp]`` before the optimiser step (the official C2 code: 1.0);
+            None (default): no clamp.
         stats_window_size: episodes averaged in the rollout logs.
         tensorboard_log: TensorBoard folder, or None.
         policy_kwargs: keyword arguments of the policy (``net_arch``, ...).
@@ -116,6 +119,7 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
         precision: str = "fp32",
         actor_squash: str = "tanh",
         actor_output_init: float | None = None,
+        grad_clamp: float | None = None,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -135,6 +139,9 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
         if actor_output_init is not None and not actor_output_init > 0:
             raise ValueError(f"actor_output_init must be > 0 or None, got {actor_output_init!r}")
         self.actor_output_init = actor_output_init
+        if grad_clamp is not None and not grad_clamp > 0:
+            raise ValueError(f"grad_clamp must be > 0 or None, got {grad_clamp!r}")
+        self.grad_clamp = grad_clamp
         super().__init__(
             policy,
             env,  # type: ignore[arg-type]
@@ -178,6 +185,13 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
             for tensor in (output.weight, output.bias):
                 nn.init.uniform_(tensor, -self.actor_output_init, self.actor_output_init)
             self.actor_target.load_state_dict(self.actor.state_dict())
+        if self.grad_clamp is not None:
+            # Hooks on the parameters clamp each gradient as backward() writes it, so every
+            # update path (critic, actor, a subclass's loss) is covered.
+            bound = self.grad_clamp
+            for module in (self.actor, self.critic):
+                for param in module.parameters():
+                    param.register_hook(lambda grad: grad.clamp(-bound, bound))
 
     def _target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:
         return [(self.critic, self.critic_target), (self.actor, self.actor_target)]
