@@ -562,7 +562,7 @@ def _craft_class(out: Path, marker: Path) -> None:
 
 
 def _craft_env_id(out: Path, marker: Path) -> None:
-    """``config.json`` names an env id of the module that leaves the marker."""
+    """The run's config names an env id of the module that leaves the marker."""
     rundir = RunDirectory(out)
     rundir.config.write_text(json.dumps({**rundir.read_config(), "env_id": f"{EVIL}:{HC}"}))
 
