@@ -268,3 +268,21 @@ def test_env_page_snippets_run(env_id):
             assert np.allclose(namespace["obs"][0, -width:], m1)
             assert np.allclose(namespace["obs"][1, -width:], m2)
             namespace["envs"].close()
+
+
+def test_fidelity_page_names_existing_experiment_groups_and_methods():
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+
+    from c2algos.codesign import METHODS
+
+    text = FIDELITY.read_text()
+    experiments = Path(__file__).resolve().parents[1] / "benchmarks" / "experiments"
+    groups = re.findall(r"`(\w+)\.toml` group `(\w+)`", text)
+    assert len(groups) >= 5
+    for name, group in groups:
+        assert group in tomllib.loads((experiments / f"{name}.toml").read_text())["groups"]
+    for method in ("c2", "c2_official", "c2_direct_copy", "coadapt_tb", "random"):
+        assert f"`{method}`" in text and method in METHODS
