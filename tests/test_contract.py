@@ -2,6 +2,7 @@
 wrappers, TimeLimit, and one design per sub-env of Gymnasium and SB3 vector envs."""
 
 import copy
+import dataclasses
 import pickle
 import re
 import subprocess
@@ -12,6 +13,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
+from gymnasium.envs.registration import WrapperSpec
 from stable_baselines3 import TD3
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.monitor import Monitor
@@ -176,6 +178,20 @@ def test_a_refused_reset_does_not_restart_the_time_limit(env_id):
     assert not isinstance(remade.env, MorphWrapper)
     obs, _ = remade.reset(options={"morph": np.full(n, 0.8)})
     assert np.array_equal(obs[-n:], np.full(n, 0.8))
+
+
+def test_a_spec_recorded_with_the_old_wrapper_name_still_makes():
+    # Env specs recorded before the rename (a Minari dataset's) name MorphOptionsChecker.
+    spec = gym.spec("C2Hopper-v0")
+    old = dataclasses.replace(
+        spec,
+        additional_wrappers=(
+            WrapperSpec("MorphOptionsChecker", "c2envs.morphology:MorphOptionsChecker", {}),
+        ),
+    )
+    env = gym.make(old, morph=[1.2, 1.0, 0.8])
+    assert isinstance(env, MorphWrapper)
+    assert np.array_equal(env.reset(seed=0)[0][-3:], [1.2, 1.0, 0.8])
 
 
 # ---------------------------------------------------------------------------- set_morph
