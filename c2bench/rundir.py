@@ -32,7 +32,8 @@ previous checkpoint takes two renames (``state.pt`` and its hash file); resuming
 rotation that a kill cut between them.
 
 A checkpoint carries the run's identity (:meth:`RunDirectory.identity`: env id, method, seed,
-the SHA-256 of the rest of the config and the creation id of ``identity.json``) and what it
+the SHA-256 of the rest of the config and the creation id of ``identity.json``; the checkpoint
+holds that rest itself, which is hashed as the reading version resolves it) and what it
 covers: how many table rows and which episode chunks, with their SHA-256. Resuming happens in
 two steps: :meth:`RunDirectory.load_checkpoint` and :meth:`RunDirectory.verify_coverage` read
 and check everything (identity, hashes, every covered line and chunk, the policies the design
@@ -73,8 +74,8 @@ import optuna
 EPISODE_COLUMNS = ("iteration", "episode", "return", "length", "beta", "collector")
 DESIGN_KEYS = ("iteration", "morph", "source", "eval_return")
 IDENTITY_KEYS = ("env_id", "method", "seed", "config_sha256", "run_id")
-# Config keys that may differ between launches of one run (not part of its identity).
-LAUNCH_KEYS = ("device",)
+# Config keys named in the identity itself, and those that may differ between launches.
+_NAMED_KEYS, LAUNCH_KEYS = ("env_id", "method", "seed"), ("device",)
 BENCH_LOG = "bench.log"  # written by the sweep runner, beside the run's own files
 _CHUNK_NAME = re.compile(r"it(\d{4})_ep(\d{5})\.npz")
 
@@ -118,10 +119,23 @@ def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
+def _settings(config: dict[str, Any]) -> dict[str, Any]:
+    """A saved config without the keys the identity names and the launch keys."""
+    return {k: v for k, v in config.items() if k not in (*_NAMED_KEYS, *LAUNCH_KEYS)}
+
+
+def _resolved(settings: dict[str, Any]) -> dict[str, Any]:
+    """:func:`_settings` of a saved config, each key it predates filled with what that run did
+    (its legacy value, else its default): how this version reads a config of any version."""
+    from c2algos.codesign.config import saved_values
+
+    return _settings(saved_values(settings))
+
+
 def config_sha256(config: dict[str, Any]) -> str:
-    """The SHA-256 of a saved config without the identity and launch keys (canonical JSON)."""
-    rest = {k: v for k, v in config.items() if k not in ("env_id", "method", "seed", *LAUNCH_KEYS)}
-    return _sha256(json.dumps(rest, sort_keys=True, default=str).encode())
+    """The SHA-256 (canonical JSON) of a saved config as resolved today, without the keys the
+    identity names and the launch keys: equal for two configs that ran the same."""
+    return _sha256(json.dumps(_resolved(config), sort_keys=True, default=str).encode())
 
 
 class RunDirectory:
@@ -147,6 +161,7 @@ class RunDirectory:
         self.bench_log = self.root / BENCH_LOG
         self.lock_file = self.root / ".lock"
         self._identity: dict[str, Any] | None = None
+        self._saved_settings: dict[str, Any] = {}
 
     def exists(self) -> bool:
         return self.config.exists()
@@ -305,10 +320,28 @@ class RunDirectory:
                 "config_sha256": config_sha256(config),
                 "run_id": record["run_id"],
             }
+            self._saved_settings = _settings(config)
         return self._identity
 
-    def _check_identity(self, path: Path, theirs: dict[str, Any] | None) -> None:
+    def _stamp(self) -> dict[str, Any] | None:
+        """The identity a checkpoint carries: the config's settings as saved (not their hash),
+        so that a later version of the library, which may know more legacy keys, compares
+        them as it reads them."""
+        identity = self.identity()
+        if identity is None:
+            return None
+        named = {k: identity[k] for k in (*_NAMED_KEYS, "run_id")}
+        return {**named, "settings": self._saved_settings}
+
+    def _check_identity(self, path: Path, stamp: dict[str, Any] | None) -> None:
         mine = self.identity()
+        well_formed = isinstance(stamp, dict) and isinstance(stamp.get("settings"), dict)
+        if stamp is not None and not well_formed:
+            raise RunDataError(f"{path} carries a malformed run identity; nothing was changed")
+        theirs = stamp
+        if stamp is not None and mine is not None:
+            theirs = {k: v for k, v in stamp.items() if k != "settings"}
+            theirs["config_sha256"] = config_sha256(stamp["settings"])
         if theirs == mine:
             return
         if mine is None or theirs is None:
@@ -318,12 +351,18 @@ class RunDirectory:
                 f"{path} {what} and {where} ({self.identity_file}): it belongs to another "
                 "run; nothing was changed"
             )
-        differing = "; ".join(
+        differing = [
             f"{k} {_short(theirs.get(k))} (this run: {_short(mine.get(k))})"
             for k in IDENTITY_KEYS
-            if theirs.get(k) != mine.get(k)
+            if k != "config_sha256" and theirs.get(k) != mine.get(k)
+        ]
+        if theirs.get("config_sha256") != mine["config_sha256"]:
+            a, b = _resolved(stamp["settings"]), _resolved(self._saved_settings)
+            keys = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+            differing.append(f"config differs in {keys}")
+        raise RunDataError(
+            f"{path} belongs to another run: {'; '.join(differing)}; nothing was changed"
         )
-        raise RunDataError(f"{path} belongs to another run: {differing}; nothing was changed")
 
     # ------------------------------------------------------------------ summary
     def write_summary(self, summary: dict[str, Any]) -> None:
@@ -534,7 +573,7 @@ class RunDirectory:
         import torch as th  # here, so that reading tables (the leaderboard) needs no torch
 
         buffer = io.BytesIO()
-        th.save({"state": state, "coverage": coverage, "identity": self.identity()}, buffer)
+        th.save({"state": state, "coverage": coverage, "identity": self._stamp()}, buffer)
         data = buffer.getvalue()
         for path in (self.checkpoint, self.previous_checkpoint):
             for suffix in ("", ".sha256"):

@@ -105,13 +105,29 @@ def test_a_checkpoint_of_another_creation_is_refused(finished, tmp_path, capsys)
     assert "belongs to another run: run_id" in err and "seed" not in err
 
 
+def test_a_checkpoint_of_another_config_is_refused_naming_the_keys(finished, tmp_path, capsys):
+    out = copy_run(finished, "hc1", tmp_path)
+    (out / "summary.json").unlink()
+    config = json.loads((out / "config.json").read_text())
+    (out / "config.json").write_text(json.dumps({**config, "batch_size": 32}))
+    before = snapshot(out)
+    assert c2_main(cli_args(out, "--resume", seed=1, **{**SMALL, "batch_size": 32})) == 2
+    assert "belongs to another run: config differs in ['batch_size']" in capsys.readouterr().err
+    assert snapshot(out) == before
+
+
 def test_identity_is_written_once_and_carried_by_every_checkpoint(finished, tmp_path):
     rundir = RunDirectory(copy_run(finished, "hc1", tmp_path))
     identity = rundir.identity()
     assert identity["env_id"] == "C2HalfCheetah-v0" and identity["seed"] == 1
     assert identity["method"] == "c2" and len(identity["run_id"]) == 32
+    named = ("env_id", "method", "seed", "device")
+    settings = {k: v for k, v in rundir.read_config().items() if k not in named}
     for path in (rundir.checkpoint, rundir.previous_checkpoint):
-        assert th.load(path, weights_only=True)["identity"] == identity
+        stamp = th.load(path, weights_only=True)["identity"]
+        keys = ("env_id", "method", "seed", "run_id")
+        assert {k: stamp[k] for k in keys} == {k: identity[k] for k in keys}
+        assert stamp["settings"] == settings  # as saved: a later version resolves them itself
     assert RunDirectory(finished / "hc2").identity()["run_id"] != identity["run_id"]
 
 
