@@ -5,7 +5,8 @@ or any path to such a file; it lists only the :class:`~c2algos.codesign.RunConfi
 differ from their defaults (the paper's values). Facts about an env that every profile shares
 (its fixed initial designs and the R_target of Eq. 13 per step) live once, in
 ``c2bench/profiles/envs.toml``. :func:`resolve_config` merges, in this order: the defaults, the
-env's facts, the profile, the overrides and the run's identity, and validates the result.
+env's facts, the profile, the method's own settings (``MethodSpec.settings``), the overrides
+and the run's identity, and validates the result.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from c2algos.codesign import get_method
 from c2algos.codesign.config import RunConfig, field_names
 
 if sys.version_info >= (3, 11):
@@ -108,9 +110,10 @@ def resolve_config(
     if flags:
         hint = ", ".join(f"--{k.replace('_id', '').replace('_', '-')}" for k in flags)
         raise ValueError(f"{flags} cannot be overridden: use the command-line flag(s) {hint}")
-    merged = {**env_facts(env_id), **values, **overrides}
+    settings = dict(get_method(method).settings)
+    merged = {**env_facts(env_id), **values, **settings, **overrides}
     per_step = merged.pop("beta_target_return_per_step", None)
-    if per_step is not None and "beta_target_return" not in {**values, **overrides}:
+    if per_step is not None and "beta_target_return" not in {**values, **settings, **overrides}:
         if not _is_number(per_step):
             raise ValueError(f"beta_target_return_per_step = {per_step!r} must be a number")
         length = merged.get("episode_length", RunConfig.episode_length)
