@@ -371,10 +371,9 @@ def test_a_control_arm_joins_the_tables_of_the_group_it_repeats(tmp_path: Path) 
     assert p[("change/c2", "c2")] == pytest.approx(
         sps.ttest_ind([14 / 3, 6.0], [10 / 3, 4.0], equal_var=False).pvalue
     )  # each seed's mean eval return over its 3 designs, (0 + 2 score) / 3
-    default = json.dumps(RunConfig().beta_rule)
-    assert f'`beta_rule`: c2 {default}, c2_no_copy {default}, change/c2 "official"' in (
+    assert '`beta_rule`: c2 "paper", c2_no_copy "paper", change/c2 "official"' in (
         settings_lines(table)
-    )  # what sets the arm apart (a key a run predates counts at its default)
+    )  # what sets the arm apart (a key a run predates counts as what its run did: Eq. 13)
     arm = table.ablation.methods["change/c2"]
     assert arm.label == "Adaptive Term [change]" and arm.score == {0: 7.0, 1: 9.0}  # designs 1-2
     # base's own claim, and the arm's with its c2 in base's place
@@ -460,15 +459,16 @@ def test_a_budget_difference_under_one_profile_is_flagged(tmp_path: Path) -> Non
     assert titles == {f"{HC} (episodes_per_design 2)", f"{HC} (episodes_per_design 100)"}
 
 
-def test_a_key_a_run_predates_counts_at_its_default(tmp_path: Path) -> None:
-    # c2 was saved before actor_squash and beta_rule existed; random has both, at their
-    # defaults, and a genuinely different ind_pop_mix.
+def test_a_key_a_run_predates_counts_as_what_that_run_did(tmp_path: Path) -> None:
+    # c2 was saved before actor_squash and beta_rule existed; random has both, at what c2's
+    # age did (actor_squash: its default; beta_rule: its legacy value, Eq. 13 as written), and
+    # a genuinely different ind_pop_mix.
     default = RunConfig()
     for seed in (0, 1):
         write_run(tmp_path / f"c2{seed}", HC, "c2", seed, [1.0, 2.0, 3.0, 4.0])
         write_run(
             tmp_path / f"random{seed}", HC, "random", seed, [1.0, 2.0, 3.0, 4.0],
-            config={"actor_squash": default.actor_squash, "beta_rule": default.beta_rule,
+            config={"actor_squash": default.actor_squash, "beta_rule": "paper",
                     "ind_pop_mix": 0.2},
         )  # fmt: skip
     report = build_report(tmp_path)
