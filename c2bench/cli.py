@@ -15,7 +15,8 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-EXIT_INPUT, EXIT_LOCKED, EXIT_INTERRUPTED = 2, 3, 130
+from c2bench.exit_codes import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_LOCKED
+
 PLUGIN_GROUPS = ("c2envs.envs", "c2algos.methods")
 
 
@@ -72,6 +73,8 @@ def _config_help() -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from c2bench.profiles import DEFAULT_PROFILE
+
     parser = argparse.ArgumentParser(
         prog="c2",
         description="Robot co-design with concurrent networks (C2) and its baselines.",
@@ -95,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--env", required=True, help="environment id, e.g. C2HalfCheetah-v0")
     run.add_argument("--method", default="c2", help="co-design method (default: c2)")
-    run.add_argument("--profile", default="smoke", help="profile name or .toml path")
+    run.add_argument("--profile", default=DEFAULT_PROFILE, help="profile name or .toml path")
     run.add_argument("--seed", type=int, default=0)
     run.add_argument(
         "--out",

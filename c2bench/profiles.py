@@ -25,6 +25,9 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 ENV_TABLE = "envs.toml"
+# The profile of `c2 run` and of resolve_config when none is named: a run of a minute or two.
+# (A RunConfig built without any profile has the paper's values: its `profile` says "paper".)
+DEFAULT_PROFILE = "smoke"
 # Set by the command line's own flags, never by a profile or an override.
 IDENTITY_KEYS = ("env_id", "method", "seed", "profile", "device", "env_kwargs")
 
@@ -93,7 +96,7 @@ def _is_number(value: Any) -> bool:
 def resolve_config(
     env_id: str,
     method: str,
-    profile: str = "smoke",
+    profile: str = DEFAULT_PROFILE,
     seed: int = 0,
     device: str = "auto",
     overrides: dict[str, Any] | None = None,

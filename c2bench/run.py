@@ -55,11 +55,17 @@ class CoDesignRun:
     ) -> None:
         self.dir = RunDirectory(out_dir)
         self._check_presence(resume)
-        check_config(config)  # before anything is written
-        resolve_device(config.device)  # a device this machine lacks is refused here too
+        env = check_config(config)  # before anything is written; the loop takes this env
+        self._stack = ExitStack()
+        self._stack.callback(env.close)  # the loop closes it too; closing twice is harmless
+        try:
+            resolve_device(config.device)  # a device this machine lacks is refused here too
+        except ValueError:
+            self._stack.close()
+            raise
+        self._env = env
         self.config = config
         self.show_progress = progress
-        self._stack = ExitStack()
         self._stop_signal: int | None = None
         self._refused = False
         self.checkpoint_s = 0.0
@@ -100,6 +106,7 @@ class CoDesignRun:
             self.dir.start_over()
         self.codesign = CoDesign(
             self.config,
+            env=self._env,
             log_dir=self.dir.log_dir(),
             study_storage=self.dir.study_storage(),
         )

@@ -333,3 +333,19 @@ def test_a_users_env_and_method_plug_into_the_loop(tmp_path):
     finally:
         del METHODS[spec.name]
         del gym.registry["MassOnRail-v0"]
+
+
+def test_the_env_is_built_once_on_the_way_into_the_loop(tmp_path, monkeypatch):
+    # check_config (before anything is written) hands its checked env to the loop.
+    import c2algos.codesign.loop as loop
+
+    built = []
+    make_env = loop.make_env
+    monkeypatch.setattr(loop, "make_env", lambda config: built.append(config) or make_env(config))
+    run = CoDesignRun(
+        tiny_config(design_iterations=1, n_initial_designs=1), tmp_path, progress=False
+    )
+    try:
+        assert len(built) == 1 and run.codesign.env is run._env
+    finally:
+        run._stack.close()

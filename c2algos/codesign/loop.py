@@ -108,16 +108,19 @@ def _checked_designs(env: gym.Env, config: RunConfig) -> tuple[list[np.ndarray],
     return checked["initial_designs"], checked["design_sequence"]
 
 
-def check_config(config: RunConfig) -> None:
+def check_config(config: RunConfig) -> gym.Env:
     """Raise ``ValueError`` for anything :class:`CoDesign` would refuse (config, method, env,
-    env_kwargs, designs) without building the networks."""
+    env_kwargs, designs) without building the networks; return the checked env, which
+    ``CoDesign(config, env=...)`` takes, so the env is built once on the way into the loop."""
     config.validate()
     get_method(config.method)
     env = make_env(config)
     try:
         _checked_designs(env, config)
-    finally:
+    except ValueError:
         env.close()
+        raise
+    return env
 
 
 @dataclass
@@ -155,7 +158,9 @@ class CoDesign:
     """Algorithm 1 for one config: the env, the two networks, the design choice.
 
     Args:
-        config: the run's config (validated here).
+        config: the run's config (validated here, unless ``env`` is given).
+        env: the env :func:`check_config` returned for this config (``None``: check the config
+            and build the env here).
         device: torch device (``config.device`` when ``None``).
         log_dir: folder of the SB3 loggers (``None``: no log files).
         study_storage: Optuna storage of the per-iteration design searches (``None``: in
@@ -169,24 +174,25 @@ class CoDesign:
         self,
         config: RunConfig,
         *,
+        env: gym.Env | None = None,
         device: str | None = None,
         log_dir: Any = None,
         study_storage: str | None = None,
         study_prefix: str = "",
     ) -> None:
-        config.validate()
+        self.env = check_config(config) if env is None else env
         self.config = config
         self.method = get_method(config.method)
         self.sampler = self.method.sampler or config.search_sampler
-        self.device = resolve_device(device or config.device)
-        self.env = make_env(config)
-        self.space = self.env.unwrapped.morph_space
-        self.names = tuple(self.env.unwrapped.morph_names)
         try:
-            self.initial_designs, self.design_sequence = _checked_designs(self.env, config)
+            self.device = resolve_device(device or config.device)
         except ValueError:
             self.env.close()
             raise
+        self.space = self.env.unwrapped.morph_space
+        self.names = tuple(self.env.unwrapped.morph_names)
+        # Checked by check_config already: this only converts them (no env is built).
+        self.initial_designs, self.design_sequence = _checked_designs(self.env, config)
         self.study_storage, self.study_prefix = study_storage, study_prefix
         np.random.seed(config.seed)
         th.manual_seed(config.seed)

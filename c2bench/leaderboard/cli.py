@@ -28,10 +28,7 @@ import shlex
 import sys
 from pathlib import Path
 
-EXIT_FAILED = 1
-EXIT_INPUT = 2
-EXIT_LOCKED = 3
-EXIT_INTERRUPTED = 130
+from c2bench.exit_codes import EXIT_FAILED, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_LOCKED
 
 
 def add_bench_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:

@@ -42,6 +42,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import IO, Literal
 
+from c2bench.exit_codes import EXIT_INTERRUPTED, EXIT_LOCKED
 from c2bench.leaderboard.experiment import EXPERIMENT_JSON, Experiment, RunSpec, plan_runs
 from c2bench.rundir import BENCH_LOG, RunDataError, RunDirectory, atomic_write_text
 
@@ -50,8 +51,6 @@ LAUNCHERS = ("local", "ray")
 ORDERS = ("plan", "seed")  # the order runs start in (see run_experiment)
 LOG_NAME = BENCH_LOG  # each run's log (the run directory's name for it)
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-EXIT_INTERRUPTED = 130  # c2 run's status after an interrupt and a checkpoint
-EXIT_LOCKED = 3  # c2 run's status when another process holds the run directory
 POLL_S = 0.5
 
 
