@@ -12,37 +12,15 @@ import gymnasium as gym
 import numpy as np
 import optuna
 import pytest
+from budgets import TINY, tiny_config
 from gymnasium import spaces
 
 import c2envs  # noqa: F401
 from c2algos import TD3BC
 from c2algos.codesign import METHODS, MethodSpec, QSurrogate, get_method, register_method
-from c2bench import CoDesignRun, RunDirectory, resolve_config, run_codesign
+from c2bench import CoDesignRun, RunDirectory, run_codesign
 from c2bench.cli import main as c2_main
 from c2envs import MorphologyMixin
-
-# A few hundred env steps and gradient steps per run: checks the pipeline, not learning.
-TINY = {
-    "episode_length": 40,
-    "design_iterations": 3,
-    "n_initial_designs": 1,
-    "initial_episodes": 2,
-    "episodes_per_design": 2,
-    "ind_updates_per_episode": 20,
-    "pop_updates_per_episode": 20,
-    "batch_size": 32,
-    "net_arch": [32, 32],
-    "search_random_steps": 4,
-    "search_bo_steps": 2,
-    "surrogate_states": 8,
-    "pso_particles": 10,
-    "pso_iterations": 5,
-    "eval_episodes": 1,
-}
-
-
-def tiny_config(env_id="C2HalfCheetah-v0", method="c2", seed=0, **extra):
-    return resolve_config(env_id, method, "smoke", seed, "cpu", {**TINY, **extra})
 
 
 def read_designs(run_dir):

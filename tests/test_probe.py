@@ -4,32 +4,15 @@ import json
 
 import numpy as np
 import pytest
+from budgets import tiny_config
 
 import c2envs  # noqa: F401  (registers the envs)
 from c2algos.codesign.probe import probe_designs
-from c2bench import RunDirectory, resolve_config, run_codesign
-
-TINY = {
-    "episode_length": 40,
-    "design_iterations": 3,
-    "n_initial_designs": 1,
-    "initial_episodes": 2,
-    "episodes_per_design": 2,
-    "ind_updates_per_episode": 20,
-    "pop_updates_per_episode": 20,
-    "batch_size": 32,
-    "net_arch": [32, 32],
-    "search_random_steps": 4,
-    "search_bo_steps": 2,
-    "surrogate_states": 8,
-    "pso_particles": 10,
-    "pso_iterations": 5,
-    "eval_episodes": 1,
-}
+from c2bench import RunDirectory, run_codesign
 
 
 def config(method="c2", **extra):
-    return resolve_config("C2HalfCheetah-v0", method, "smoke", 0, "cpu", {**TINY, **extra})
+    return tiny_config(method=method, **extra)
 
 
 def without_timing(path):

@@ -61,6 +61,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from c2algos.adaptive_bc import AdaptiveBCTD3
 from c2algos.bcq import BCQ
 from c2algos.codesign.config import RunConfig, field_names
+from c2algos.codesign.registry import register
 from c2algos.codesign.search import SEARCHES
 from c2algos.sac import SAC
 from c2algos.td3 import TD3
@@ -180,10 +181,7 @@ METHODS: dict[str, MethodSpec] = {}
 
 def register_method(spec: MethodSpec, *, overwrite: bool = False) -> MethodSpec:
     """Add ``spec`` to :data:`METHODS` (``c2 run --method NAME`` then finds it)."""
-    if spec.name in METHODS and not overwrite:
-        raise ValueError(f"method {spec.name!r} is already registered")
-    METHODS[spec.name] = spec
-    return spec
+    return register(METHODS, spec, "method", overwrite)
 
 
 def get_method(name: str) -> MethodSpec:

@@ -36,6 +36,7 @@ from optuna.trial import FrozenTrial, TrialState
 from threadpoolctl import threadpool_limits
 
 from c2algos.codesign.gp import fit_gp, maximize_ucb
+from c2algos.codesign.registry import register
 
 __all__ = [
     "SAMPLERS",
@@ -244,10 +245,7 @@ def register_sampler(spec: SamplerSpec, *, overwrite: bool = False) -> SamplerSp
     Raises:
         ValueError: when the name is taken and ``overwrite`` is false.
     """
-    if spec.name in SAMPLERS and not overwrite:
-        raise ValueError(f"sampler {spec.name!r} is already registered")
-    SAMPLERS[spec.name] = spec
-    return spec
+    return register(SAMPLERS, spec, "sampler", overwrite)
 
 
 for _spec in (
@@ -500,10 +498,7 @@ SEARCHES: dict[str, SearchSpec] = {}
 
 def register_search(spec: SearchSpec, *, overwrite: bool = False) -> SearchSpec:
     """Add ``spec`` to :data:`SEARCHES` (a method may then name it)."""
-    if spec.name in SEARCHES and not overwrite:
-        raise ValueError(f"search {spec.name!r} is already registered")
-    SEARCHES[spec.name] = spec
-    return spec
+    return register(SEARCHES, spec, "search", overwrite)
 
 
 def _bayesian_optimisation(r: SearchRequest) -> np.ndarray:
@@ -527,18 +522,10 @@ def _bayesian_optimisation(r: SearchRequest) -> np.ndarray:
 
 
 def _particle_swarm(r: SearchRequest) -> np.ndarray:
-    cfg = r.config
-    return pso_search(
-        r.surrogate,
-        r.low,
-        r.high,
-        seed=r.seed,
-        n_particles=cfg.pso_particles,
-        iterations=cfg.pso_iterations,
-        c1=cfg.pso_c1,
-        c2=cfg.pso_c2,
-        w=cfg.pso_w,
-    ).best_design
+    c = r.config
+    swarm = dict(n_particles=c.pso_particles, iterations=c.pso_iterations, c1=c.pso_c1)
+    swarm.update(c2=c.pso_c2, w=c.pso_w)
+    return pso_search(r.surrogate, r.low, r.high, seed=r.seed, **swarm).best_design
 
 
 def _sequence(r: SearchRequest) -> np.ndarray:
