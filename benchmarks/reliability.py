@@ -57,6 +57,7 @@ import torch as th
 import c2envs  # noqa: F401  (registers the C2 ids)
 from c2bench import RunDirectory
 from c2bench.cli import main as c2_main
+from c2bench.rundir import tree_snapshot
 
 ENVS = (
     "C2HalfCheetah-v0",
@@ -144,20 +145,6 @@ def c2_process(argv: list[str], **kwargs: Any) -> subprocess.Popen:
 def one_clean_line(err: str) -> bool:
     lines = [line for line in err.strip().splitlines() if line.strip()]
     return len(lines) == 1 and "Traceback" not in err
-
-
-def snapshot(root: Path) -> dict[str, str]:
-    """Every entry under ``root``: a file's SHA-256, a link's target, ``dir`` for a folder."""
-    entries = {}
-    for path in sorted(root.rglob("*")):
-        key = str(path.relative_to(root))
-        if path.is_symlink():
-            entries[key] = f"-> {os.readlink(path)}"
-        elif path.is_dir():
-            entries[key] = "dir"
-        else:
-            entries[key] = hashlib.sha256(path.read_bytes()).hexdigest()
-    return entries
 
 
 def results(out: Path) -> tuple[list, list] | None:
@@ -506,10 +493,10 @@ def _damaged_resume(
 ) -> tuple[bool, str]:
     out = bench.copy("hc1")
     damage(out)
-    before = snapshot(out)
+    before = tree_snapshot(out)
     code, err = c2([*run_args(out), "--resume"])
     if expected == "refused":
-        ok = code == 2 and one_clean_line(err) and snapshot(out) == before
+        ok = code == 2 and one_clean_line(err) and tree_snapshot(out) == before
     else:
         ok = code == 0 and results(out) == reference and not list(out.rglob(".*.tmp"))
         ok = ok and RunDirectory(out).best_policy.exists()
@@ -607,10 +594,10 @@ def _symlinked(bench: Bench, attr: str) -> tuple[bool, str]:
     outside = out.parent / f"outside-{attr}"
     shutil.move(path, outside)
     path.symlink_to(outside)
-    before, outside_before = snapshot(out), snapshot(out.parent)
+    before, outside_before = tree_snapshot(out), tree_snapshot(out.parent)
     code, err = c2([*run_args(out), "--resume"])
     ok = code == 2 and one_clean_line(err) and "outside the run directory" in err
-    ok = ok and snapshot(out) == before and snapshot(out.parent) == outside_before
+    ok = ok and tree_snapshot(out) == before and tree_snapshot(out.parent) == outside_before
     return ok, f"exit {code}: {err}"
 
 

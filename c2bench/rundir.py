@@ -704,3 +704,22 @@ def _short(value: Any) -> str:
 def finite(value: Any) -> bool:
     """Whether ``value`` is a finite real number (for checks of table values)."""
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def tree_snapshot(root: Path | str) -> dict[str, str]:
+    """Every entry under ``root``: a file's SHA-256, a link's target, ``dir`` for a folder.
+
+    What a refused operation must leave unchanged: compare the snapshots before and after
+    (a refused resume leaves its run directory, and everything outside it, as it was).
+    """
+    root = Path(root)
+    entries = {}
+    for path in sorted(root.rglob("*")):
+        key = str(path.relative_to(root))
+        if path.is_symlink():
+            entries[key] = f"-> {os.readlink(path)}"
+        elif path.is_dir():
+            entries[key] = "dir"
+        else:
+            entries[key] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return entries

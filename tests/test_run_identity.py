@@ -9,7 +9,6 @@ and every folder, before and after.
 import hashlib
 import io
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -23,7 +22,7 @@ import c2envs  # noqa: F401
 from c2bench import RunDirectory, resolve_config, run_codesign
 from c2bench.cli import main as c2_main
 from c2bench.leaderboard.cli import main as bench_main
-from c2bench.rundir import RunDataError
+from c2bench.rundir import RunDataError, tree_snapshot
 
 SMALL = {**TINY, "design_iterations": 2}
 
@@ -51,27 +50,13 @@ def copy_run(finished, name, tmp_path):
     return out
 
 
-def snapshot(root: Path) -> dict[str, str]:
-    """Every entry under ``root``: a file's SHA-256, a link's target, ``dir`` for a folder."""
-    entries = {}
-    for path in sorted(root.rglob("*")):
-        key = str(path.relative_to(root))
-        if path.is_symlink():
-            entries[key] = f"-> {os.readlink(path)}"
-        elif path.is_dir():
-            entries[key] = "dir"
-        else:
-            entries[key] = hashlib.sha256(path.read_bytes()).hexdigest()
-    return entries
-
-
 def refused(out, capsys, *extra, seed=1) -> str:
     """Resume ``out`` through the CLI, expect exit 2 with one line and nothing changed."""
-    before = snapshot(out)
+    before = tree_snapshot(out)
     assert c2_main(args(out, "--resume", *extra, seed=seed)) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err, err
-    assert snapshot(out) == before
+    assert tree_snapshot(out) == before
     return err
 
 
@@ -110,10 +95,10 @@ def test_a_checkpoint_of_another_config_is_refused_naming_the_keys(finished, tmp
     (out / "summary.json").unlink()
     config = json.loads((out / "config.json").read_text())
     (out / "config.json").write_text(json.dumps({**config, "batch_size": 32}))
-    before = snapshot(out)
+    before = tree_snapshot(out)
     assert c2_main(cli_args(out, "--resume", seed=1, **{**SMALL, "batch_size": 32})) == 2
     assert "belongs to another run: config differs in ['batch_size']" in capsys.readouterr().err
-    assert snapshot(out) == before
+    assert tree_snapshot(out) == before
 
 
 def test_identity_is_written_once_and_carried_by_every_checkpoint(finished, tmp_path):
@@ -209,10 +194,10 @@ def test_a_symlinked_chunk_folder_is_refused_and_left_alone(finished, tmp_path, 
     shutil.move(out / "checkpoints" / "episodes", outside)
     (outside / "it9999_ep00000.npz").write_bytes(b"someone else's file")
     (out / "checkpoints" / "episodes").symlink_to(outside)
-    before = snapshot(outside)
+    before = tree_snapshot(outside)
     err = refused(out, capsys)
     assert "leads outside the run directory" in err and "episodes" in err
-    assert snapshot(outside) == before
+    assert tree_snapshot(outside) == before
 
 
 def test_a_symlinked_design_table_gets_no_rows(finished, tmp_path, capsys):
