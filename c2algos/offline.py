@@ -34,7 +34,7 @@ from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.type_aliases import MaybeCallback
 
-from c2algos import _sb3
+import c2algos._sb3 as _sb3
 
 __all__ = ["DATASET_KEYS", "OfflineMixin", "replay_buffer_from_dataset"]
 

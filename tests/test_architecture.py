@@ -49,20 +49,23 @@ def test_only_the_application_touches_run_directory_files():
     assert not offenders
 
 
-def test_no_import_circle_in_the_application():
-    """Each c2bench module imports only modules that do not import it back."""
+PACKAGES = ("c2envs", "c2algos", "c2bench")
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_no_import_circle(package):
+    """Each module imports only modules that do not import it back (a package's
+    ``__init__``, which gathers its modules, is not counted as a module here)."""
     graph = {}
-    for path in (ROOT / "c2bench").rglob("*.py"):
+    for path in (ROOT / package).rglob("*.py"):
         module = ".".join(path.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
         deps = set()
         for node in ast.walk(ast.parse(path.read_text())):
-            if (
-                isinstance(node, ast.ImportFrom)
-                and node.module
-                and node.module.startswith("c2bench")
-            ):
+            if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
                 deps.add(node.module)
-        graph[module] = deps
+            elif isinstance(node, ast.Import):
+                deps |= {alias.name for alias in node.names}
+        graph[module] = {d for d in deps if d.split(".")[0] in PACKAGES}
 
     def reaches(start, target, seen=()):
         return any(
@@ -70,7 +73,8 @@ def test_no_import_circle_in_the_application():
             for d in graph.get(start, ())
         )
 
-    circles = [m for m in graph if not m.endswith("c2bench") and reaches(m, m)]
+    packages = {m for m in graph if (ROOT / m.replace(".", "/") / "__init__.py").exists()}
+    circles = [m for m in graph if m not in packages and reaches(m, m)]
     assert not circles
 
 
