@@ -220,8 +220,9 @@ HalfCheetah only) where they differ from the paper, as the ``c2_official`` metho
 
 One deviation of the official code is *not* copied: its Bayesian optimisation maximises -Q, so it
 searches for the design with the lowest surrogate value; ``c2_official`` maximises Q, as the
-paper's Eq. 10 says. Also not copied: fresh Adam states at each new design and a fixed
-``random_state=1`` in every BO call. Bounds: the official HalfCheetah box is [0.5, 1.5] except
+paper's Eq. 10 says. Also not copied: a fixed ``random_state=1`` in every BO call (each
+search here draws from the run's seed). As in the official code (and in every method here),
+the individual's Adam state starts fresh at each new design (:func:`~c2algos.copy_weights`). Bounds: the official HalfCheetah box is [0.5, 1.5] except
 the sixth scale (front foot), [0.8, 1.5]; C2HalfCheetah-v0's box (``morph_space``) is
 [0.5, 1.5] for all six, the committed runs' box, and ``c2_official`` does not change it (a
 front foot at 0.5-0.8 is reachable here, not there).
