@@ -1,30 +1,30 @@
 """The run directory: the one owner of its file format.
 
-=============================  ==========================================================
-``config.json``                the full resolved :class:`~c2algos.codesign.RunConfig`
-``identity.json``              the run's creation id, written once with ``config.json``
-``designs.jsonl``              one JSON object per finished design iteration
-``episodes.csv``               one row per training episode (:data:`EPISODE_COLUMNS`)
-``optuna.journal``             the Optuna studies (``optuna-dashboard optuna.journal``)
-``logs/session-K/``            SB3 logger output (CSV, TensorBoard when installed) per launch
-``checkpoints/state.pt``       the loop's state (tensors and plain values), what it covers
-                               and the run's identity
-``checkpoints/state.pt.sha256``  its SHA-256, written before it
-``checkpoints/state.prev.pt``  the previous good checkpoint (and its ``.sha256``)
-``checkpoints/episodes/``      one ``.npz`` of transitions per training episode
-``policies/iteration-NNN.zip``  the SB3 individual policy after each design iteration
-``best_individual.zip``        a copy of the best design's policy
-``best_design.*``              the best design exported by the env (MJCF or URDF)
-``eval_return.png``            evaluation return and surrogate per design iteration
-``beta.png``                   the adaptive BC weight per training episode
-``probe.jsonl``                the surrogate probe (option ``probe_designs``): one JSON object
-                               per design iteration, the probe designs' surrogate scores and
-                               zero-shot returns of the population policy
-``summary.json``               written last: ``status: complete`` and the best design
-``bench.log``                  a sweep's (``c2 bench run``) stdout and stderr of this run
-``.lock``                      held (``flock``) by the process that runs the directory;
-                               removed when it ends
-=============================  ==========================================================
+================================  ==========================================================
+``config.json``                   the full resolved :class:`~c2algos.codesign.RunConfig`
+``identity.json``                 the run's creation id, written once with ``config.json``
+``designs.jsonl``                 one JSON object per finished design iteration
+``episodes.csv``                  one row per training episode (:data:`EPISODE_COLUMNS`)
+``optuna.journal``                the Optuna studies (``optuna-dashboard optuna.journal``)
+``logs/session-K/``               SB3 logger output (CSV, TensorBoard when installed) per launch
+``checkpoints/state.pt``          the loop's state (tensors and plain values), what it covers
+                                  and the run's identity
+``checkpoints/state.pt.sha256``   its SHA-256, written before it
+``checkpoints/state.prev.pt``     the previous good checkpoint (and its ``.sha256``)
+``checkpoints/episodes/``         one ``.npz`` of transitions per training episode
+``policies/iteration-NNN.zip``    the SB3 individual policy after each design iteration
+``best_individual.zip``           a copy of the best design's policy
+``best_design.*``                 the best design exported by the env (MJCF or URDF)
+``eval_return.png``               evaluation return and surrogate per design iteration
+``beta.png``                      the adaptive BC weight per training episode
+``probe.jsonl``                   the surrogate probe (option ``probe_designs``): one JSON object
+                                  per design iteration, the probe designs' surrogate scores and
+                                  zero-shot returns of the population policy
+``summary.json``                  written last: ``status: complete`` and the best design
+``bench.log``                     a sweep's (``c2 bench run``) stdout and stderr of this run
+``.lock``                         held (``flock``) by the process that runs the directory;
+                                  removed when it ends
+================================  ==========================================================
 
 Every file is written through a temp file and a rename, so a kill -9 leaves either the old or
 the new version; tables are appended a line at a time, with ``\\n`` line ends. Keeping the
