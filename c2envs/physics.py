@@ -20,8 +20,13 @@ ABSURD = 1e10
 
 def step_problem(obs: ArrayLike, reward: float) -> str | None:
     """What makes ``(obs, reward)`` meaningless, or ``None`` if they are fine."""
+    values = np.asarray(obs, dtype=np.float64).ravel()
+    # The hot path (every step): one dot product. It is at most ABSURD**2 whenever every value
+    # is within +-ABSURD/sqrt(n), and it fails on NaN (every comparison does) and on inf; a
+    # state it lets through is fine, and one it stops is looked at value by value below.
+    if abs(reward) <= ABSURD and float(values @ values) <= ABSURD * ABSURD:
+        return None
     reports = []
-    values = np.asarray(obs, dtype=np.float64)
     if not np.isfinite(values).all():
         reports.append(
             f"non-finite observation at indices {np.flatnonzero(~np.isfinite(values)).tolist()}"

@@ -420,6 +420,7 @@ def test_a_huge_action_never_returns_an_absurd_step(env_id, value):
 def test_the_physics_error_rule():
     assert step_problem(np.ones(3), 1.0) is None
     assert step_problem(np.r_[1.0, -ABSURD], -ABSURD) is None  # the bound itself is sane
+    assert step_problem(np.full(4, 0.9 * ABSURD), 0.0) is None  # each value within the bound
     assert "non-finite observation at indices [1]" in step_problem([0.0, np.nan], 0.0)
     assert "observation[2] = 2e+10" in step_problem([0.0, 1.0, 2e10], 0.0)
     assert "reward -1.7e+60" in step_problem(np.ones(3), -1.7e60)
