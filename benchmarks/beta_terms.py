@@ -38,7 +38,8 @@ from pathlib import Path
 import numpy as np
 
 from c2algos.beta import RULES
-from c2algos.codesign import METHODS, RunConfig
+from c2algos.codesign import METHODS
+from c2bench import RunSettings
 from c2bench.leaderboard.reading import RunRecord, read_experiment, read_runs
 
 ADDITIVE_RULES = ("relative", "official")  # beta = beta_init + P + D
@@ -56,7 +57,7 @@ def replay(
     """
     if METHODS[run.method].individual != "adaptive_bc":
         return None  # no adaptive beta (a fixed term, or no BC term at all)
-    config = RunConfig.from_saved(run.config)
+    config = RunSettings.from_saved(run.config).config
     config = dataclasses.replace(
         config,
         beta_rule=rule or config.beta_rule,

@@ -197,7 +197,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     import torch
 
     import c2envs  # noqa: F401  (registers the C2 envs)
-    from c2bench.profiles import parse_assignment, resolve_config
+    from c2bench.profiles import parse_assignment, resolve_run
     from c2bench.run import CoDesignRun, Interrupted
     from c2bench.rundir import RunDataError, RunLockedError
 
@@ -205,7 +205,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     try:  # every input error surfaces here, before anything is written
         overrides = dict(parse_assignment(item) for item in args.override)
         env_kwargs = dict(parse_assignment(item, "--env-kwargs") for item in args.env_kwargs)
-        config = resolve_config(
+        settings = resolve_run(
             args.env, args.method, args.profile, args.seed, args.device, overrides, env_kwargs
         )
         if args.out is None:
@@ -213,7 +213,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 raise ValueError("--resume needs --out: the run directory to continue")
             args.out = new_run_dir(args.env, args.method, args.seed)
             print(f"c2: run directory {args.out}", file=sys.stderr)
-        run = CoDesignRun(config, args.out, resume=args.resume, progress=not args.no_progress)
+        run = CoDesignRun(settings, args.out, resume=args.resume, progress=not args.no_progress)
         summary = run.run()
     except RunLockedError as err:
         print(f"c2: error: {err}", file=sys.stderr)

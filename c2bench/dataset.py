@@ -65,7 +65,8 @@ def export_dataset(run_dir: Path | str, out: Path | str, dataset_id: str | None 
             'export-dataset needs Minari: pip install "c2-codesign[minari]"'
         ) from err
     rundir = RunDirectory(run_dir)
-    config = read_run_config(rundir)
+    settings = read_run_config(rundir)
+    config = settings.config
     env_name = config.env_id.rsplit(":", 1)[-1].removesuffix("-v0")
     dataset_id = dataset_id or f"c2/{env_name}-{config.method}-seed{config.seed}-v0"
     designs, best = _designs(rundir)
@@ -110,7 +111,7 @@ def export_dataset(run_dir: Path | str, out: Path | str, dataset_id: str | None 
             algorithm_name=f"c2 co-design loop, method {config.method}",
             description=(
                 f"D_pop of the co-design run {config.env_id} / {config.method} / seed "
-                f"{config.seed} (profile {config.profile}): every training episode of every "
+                f"{config.seed} (profile {settings.profile}): every training episode of every "
                 "design; the design is the observation's last entries (and infos['morph']), "
                 "infos['iteration'] names the design iteration, and the env spec holds the "
                 "best design (recover_environment(morph=...) makes another)."

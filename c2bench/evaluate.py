@@ -33,14 +33,15 @@ from c2algos.codesign import LEARNERS, RunConfig, make_env
 from c2algos.codesign.loop import eval_seeds
 from c2algos.codesign.trainer import rollout
 from c2bench.registries import check_env_id, registered_method
+from c2bench.run_settings import RunSettings
 from c2bench.rundir import RunDataError, RunDirectory
 
 POLICY_WEIGHTS = "policy.pth"  # the member of an SB3 zip that holds the policy's state dict
 
 
-def read_run_config(rundir: RunDirectory) -> RunConfig:
-    """The run's config, its env id and method found in the registries without importing
-    (:mod:`c2bench.registries`).
+def read_run_config(rundir: RunDirectory) -> RunSettings:
+    """The run's config and labels, its env id and method found in the registries without
+    importing (:mod:`c2bench.registries`).
 
     Raises:
         RunDataError: ``config.json`` is unreadable or invalid, names an unregistered env id
@@ -50,12 +51,12 @@ def read_run_config(rundir: RunDirectory) -> RunConfig:
     """
     values = rundir.read_config()
     try:
-        config = RunConfig.from_saved(values)
-        check_env_id(config.env_id)
-        registered_method(config.method)
+        settings = RunSettings.from_saved(values)
+        check_env_id(settings.config.env_id)
+        registered_method(settings.config.method)
     except ValueError as err:
         raise RunDataError(f"{rundir.config}: {err}") from None
-    return config
+    return settings
 
 
 def load_policy(
@@ -148,7 +149,7 @@ def evaluate_run(
         video: an ``.mp4`` path: record every episode there (``name-episode-K.mp4`` for K > 0).
     """
     rundir = RunDirectory(run_dir)
-    config = read_run_config(rundir)
+    config = read_run_config(rundir).config
     record = select_design(rundir, design)
     n = episodes or len(record["eval_seeds"])
     if n < 1:

@@ -6,7 +6,8 @@ differ from their defaults (the paper's values). Facts about an env that every p
 (its fixed initial designs and the R_target of Eq. 13 per step) live once, in
 ``c2bench/profiles/envs.toml``. :func:`resolve_config` merges, in this order: the defaults, the
 env's facts, the profile, the method's own settings (``MethodSpec.settings``), the overrides
-and the run's identity, and validates the result.
+and the run's identity, and validates the result. The profile's name and description label the
+run (:class:`~c2bench.run_settings.RunSettings`); the algorithms never read them.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from typing import Any
 
 from c2algos.codesign import get_method
 from c2algos.codesign.config import RunConfig, field_names
+from c2bench.run_settings import RunSettings
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -26,7 +28,8 @@ else:  # pragma: no cover
 
 ENV_TABLE = "envs.toml"
 # The profile of `c2 run` and of resolve_config when none is named: a run of a minute or two.
-# (A RunConfig built without any profile has the paper's values: its `profile` says "paper".)
+# (A RunConfig built without any profile has the paper's values; a run of it is labelled
+# "custom": c2bench.run_settings.UNPROFILED.)
 DEFAULT_PROFILE = "smoke"
 # Set by the command line's own flags, never by a profile or an override.
 IDENTITY_KEYS = ("env_id", "method", "seed", "profile", "device", "env_kwargs")
@@ -48,7 +51,8 @@ def available_profiles() -> tuple[str, ...]:
 
 
 def load_profile(profile: str) -> tuple[str, dict[str, Any]]:
-    """``(name, values)`` of a shipped profile name or of a ``.toml`` file path."""
+    """``(name, values)`` of a shipped profile name or of a ``.toml`` file path (its
+    ``description`` among the values)."""
     path = Path(profile)
     if path.suffix == ".toml" and path.is_file():
         name, text = path.stem, path.read_text()
@@ -93,7 +97,7 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
-def resolve_config(
+def resolve_run(
     env_id: str,
     method: str,
     profile: str = DEFAULT_PROFILE,
@@ -101,13 +105,17 @@ def resolve_config(
     device: str = "auto",
     overrides: dict[str, Any] | None = None,
     env_kwargs: dict[str, Any] | None = None,
-) -> RunConfig:
-    """Merge defaults, env facts, a profile and overrides into a validated config.
+) -> RunSettings:
+    """Merge defaults, env facts, a profile and overrides into a validated config, labelled
+    with the profile's name and description.
 
     Raises ``ValueError`` for an unknown profile or key, an override of an identity key (use
     its flag), and any invalid value, before anything is written.
     """
     name, values = load_profile(profile)
+    description = values.pop("description", "")
+    if not isinstance(description, str):
+        raise ValueError(f"profile {name!r}: description = {description!r} must be a string")
     overrides = dict(overrides or {})
     flags = sorted(set(overrides) & set(IDENTITY_KEYS))
     if flags:
@@ -125,14 +133,19 @@ def resolve_config(
     unknown = sorted(set(merged) - set(field_names()))
     if unknown:
         raise ValueError(f"unknown config key(s) {unknown}; known keys: {field_names()}")
-    return RunConfig.from_dict(
-        {
-            **merged,
-            "env_id": env_id,
-            "method": method,
-            "seed": seed,
-            "profile": name,
-            "device": device,
-            "env_kwargs": dict(env_kwargs or {}),
-        }
-    )
+    identity = {"env_id": env_id, "method": method, "seed": seed, "device": device}
+    config = RunConfig.from_dict({**merged, **identity, "env_kwargs": dict(env_kwargs or {})})
+    return RunSettings(config, name, description)
+
+
+def resolve_config(
+    env_id: str,
+    method: str,
+    profile: str = DEFAULT_PROFILE,
+    seed: int = 0,
+    device: str = "auto",
+    overrides: dict[str, Any] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+) -> RunConfig:
+    """The algorithm config of :func:`resolve_run` (the same arguments, the same errors)."""
+    return resolve_run(env_id, method, profile, seed, device, overrides, env_kwargs).config

@@ -23,6 +23,7 @@ from c2algos.codesign.loop import check_config, resolve_device
 from c2algos.codesign.trainer import Chunk
 from c2bench.history import add_design, rebuild_history
 from c2bench.run_plots import plot_beta, plot_designs
+from c2bench.run_settings import RunSettings
 from c2bench.rundir import RunDataError, RunDirectory
 
 
@@ -34,7 +35,8 @@ class CoDesignRun:
     """A co-design run writing into ``out_dir`` (layout: :mod:`c2bench.rundir`).
 
     Args:
-        config: the run's config.
+        config: the run's config, with its profile's labels (a bare
+            :class:`~c2algos.codesign.RunConfig` is labelled ``"custom"``).
         out_dir: the run directory.
         resume: continue the run already in ``out_dir``.
         progress: show a progress bar.
@@ -51,8 +53,14 @@ class CoDesignRun:
     """
 
     def __init__(
-        self, config: RunConfig, out_dir: Path | str, resume: bool = False, progress: bool = True
+        self,
+        config: RunSettings | RunConfig,
+        out_dir: Path | str,
+        resume: bool = False,
+        progress: bool = True,
     ) -> None:
+        self.settings = RunSettings.of(config)
+        config = self.settings.config
         self.dir = RunDirectory(out_dir)
         self._check_presence(resume)
         env = check_config(config)  # before anything is written; the loop takes this env
@@ -112,7 +120,7 @@ class CoDesignRun:
         )
         self._stack.callback(self.codesign.close)
         if not resume:
-            self.dir.create(self.config.to_dict())
+            self.dir.create(self.settings.to_dict())
         if loaded is None:
             self.coverage: dict[str, Any] = {"design_rows": 0, "episode_rows": 0, "chunks": {}}
             self._checkpoint()
@@ -132,7 +140,12 @@ class CoDesignRun:
         }
         self.history = rebuild_history(
             self.dir.study_storage(),
-            {"env_id": cfg.env_id, "method": cfg.method, "seed": cfg.seed, "profile": cfg.profile},
+            {
+                "env_id": cfg.env_id,
+                "method": cfg.method,
+                "seed": cfg.seed,
+                "profile": self.settings.profile,
+            },
             self.bounds,
             self.dir.read_designs(),
         )
@@ -147,8 +160,10 @@ class CoDesignRun:
             RunDataError: naming what fails.
         """
         # A key added since that run began counts as what that run did (RunConfig.from_saved).
-        theirs = RunConfig.from_saved(self.dir.read_config()).to_dict()
-        mine = self.config.to_dict()
+        # The labels (profile, description) say where the values came from, not what runs: a
+        # run resumes under any label, and keeps its own.
+        saved = RunSettings.from_saved(self.dir.read_config())
+        theirs, mine = saved.config.to_dict(), self.config.to_dict()
         differing = sorted(
             k for k in set(mine) | set(theirs) if k != "device" and mine.get(k) != theirs.get(k)
         )
@@ -157,6 +172,7 @@ class CoDesignRun:
                 f"{self.dir.root} holds another run's config (differs in {differing}); "
                 "it is not overwritten: choose another --out"
             )
+        self.settings = RunSettings(self.config, saved.profile, saved.description)
         loaded = self.dir.load_checkpoint()
         if loaded is None:
             return None
@@ -264,7 +280,7 @@ class CoDesignRun:
             "env_id": self.config.env_id,
             "method": self.config.method,
             "seed": self.config.seed,
-            "profile": self.config.profile,
+            "profile": self.settings.profile,
             "best": best,
             "best_design_file": design_file.name,
             "best_design_export": exported,
@@ -309,7 +325,10 @@ def _qualified_name(cls: type) -> str:
 
 
 def run_codesign(
-    config: RunConfig, out_dir: Path | str, resume: bool = False, progress: bool = True
+    config: RunSettings | RunConfig,
+    out_dir: Path | str,
+    resume: bool = False,
+    progress: bool = True,
 ) -> dict[str, Any]:
     """Run a co-design experiment to completion in ``out_dir``; see :class:`CoDesignRun`."""
     return CoDesignRun(config, out_dir, resume=resume, progress=progress).run()

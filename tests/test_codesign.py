@@ -18,7 +18,7 @@ from gymnasium import spaces
 import c2envs  # noqa: F401
 from c2algos import TD3BC
 from c2algos.codesign import METHODS, MethodSpec, QSurrogate, get_method, register_method
-from c2bench import CoDesignRun, RunDirectory, run_codesign
+from c2bench import CoDesignRun, RunDirectory, RunSettings, run_codesign
 from c2bench.cli import main as c2_main
 from c2envs import MorphologyMixin
 
@@ -49,7 +49,9 @@ def check_run_directory(run_dir, config):
     summary = rundir.read_summary()
     assert summary["status"] == "complete"
     assert summary["best"]["eval_return"] == max(d["eval_return"] for d in designs)
-    assert rundir.read_config() == config.to_dict()
+    # The config's fields beside the app's labels (a bare config: profile "custom").
+    assert rundir.read_config() == RunSettings(config).to_dict()
+    assert RunSettings.from_saved(rundir.read_config()) == RunSettings(config, "custom")
     for name in (
         "eval_return.png",
         "best_individual.zip",

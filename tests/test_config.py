@@ -2,13 +2,15 @@
 
 import dataclasses
 import json
+from pathlib import Path
 
 import pytest
 
 from c2algos.codesign import RunConfig
 from c2algos.codesign.config import field_docs
-from c2bench import PROFILES, resolve_config
+from c2bench import PROFILES, RunSettings, resolve_config, resolve_run
 from c2bench.profiles import load_profile, parse_assignment
+from c2bench.rundir import config_sha256
 
 
 def test_defaults_are_the_papers_values():
@@ -30,7 +32,7 @@ def test_defaults_are_the_papers_values():
     assert paper.net_arch == [200, 200, 200, 200]
     assert paper.initial_designs[1] == [1.0, 0.5, 1.0, 0.5, 1.0, 0.5]
     assert paper.beta_target_return == 5.0 * 1000  # envs.toml: reward per step x length
-    assert json.loads(json.dumps(paper.to_dict()))["profile"] == "paper"
+    assert json.loads(json.dumps(paper.to_dict())) == paper.to_dict()
     # The paper profile is the defaults but for the rule of beta.
     assert set(load_profile("paper")[1]) == {"description", "beta_rule"}
     assert (RunConfig().beta_rule, RunConfig().q_normaliser) == ("derived", "data")
@@ -40,7 +42,9 @@ def test_profiles_list_only_what_differs():
     assert set(PROFILES) >= {"smoke", "quick", "tenth", "paper"}
     defaults = RunConfig()
     for name in PROFILES:
-        for key, value in load_profile(name)[1].items():
+        values = load_profile(name)[1]
+        assert isinstance(values.pop("description"), str)  # a label, not a config field
+        for key, value in values.items():
             assert value != getattr(defaults, key), f"{name}.toml repeats the default of {key}"
 
 
@@ -64,8 +68,10 @@ def test_every_field_has_a_doc_and_the_help_reads_them():
 def test_profile_file_path(tmp_path):
     path = tmp_path / "mine.toml"
     path.write_text("episode_length = 50\ndesign_iterations = 2\nn_initial_designs = 1\n")
-    config = resolve_config("C2Ant-v0", "c2", str(path))
-    assert (config.profile, config.episode_length, config.batch_size) == ("mine", 50, 256)
+    settings = resolve_run("C2Ant-v0", "c2", str(path))
+    config = settings.config
+    assert (settings.profile, config.episode_length, config.batch_size) == ("mine", 50, 256)
+    assert resolve_config("C2Ant-v0", "c2", str(path)) == config
 
 
 def test_assignments_are_parsed_as_toml():
@@ -148,3 +154,22 @@ def test_method_settings_must_be_config_keys():
 def test_new_keys_are_validated(key, value, match):
     with pytest.raises(ValueError, match=match):
         resolve_config("C2HalfCheetah-v0", "c2", "smoke", overrides={key: value})
+
+
+def test_the_profile_labels_the_run_and_the_algorithm_config_holds_none():
+    settings = resolve_run("C2HalfCheetah-v0", "c2", "tenth")
+    assert settings.profile == "tenth" and "tenth of the paper" in settings.description
+    assert not {"profile", "description"} & set(dataclasses.asdict(settings.config))
+    with pytest.raises(ValueError, match=r"unknown config key\(s\) \['description'\]"):
+        resolve_config("C2HalfCheetah-v0", "c2", "smoke", overrides={"description": "x"})
+
+
+def test_a_committed_config_json_reads_back_to_the_same_file_and_hash():
+    path = Path(__file__).parents[1] / "benchmarks/results/tenth/runs/halfcheetah"
+    saved = json.loads((path / "C2HalfCheetah-v0/c2/seed0/config.json").read_text())
+    settings = RunSettings.from_saved(saved)
+    assert settings.profile == "tenth" and settings.config.beta_rule == "derived"
+    assert settings.to_dict() == saved
+    assert config_sha256(settings.to_dict()) == config_sha256(saved)
+    with pytest.raises(ValueError, match="profile = 3 must be a string"):
+        RunSettings.from_saved({**saved, "profile": 3})

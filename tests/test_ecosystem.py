@@ -14,7 +14,7 @@ import pytest
 import torch as th
 
 import c2envs  # noqa: F401
-from c2bench import RunDirectory, resolve_config, run_codesign
+from c2bench import RunDirectory, resolve_config, resolve_run, run_codesign
 from c2bench.cli import main as c2_main
 from c2bench.history import HISTORY_STUDY
 
@@ -42,7 +42,8 @@ def tiny(env_id="C2HalfCheetah-v0", method="c2", env_kwargs=None, **extra):
 @pytest.fixture(scope="module")
 def smoke_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("eval") / "run"
-    run_codesign(tiny(), out, progress=False)
+    settings = resolve_run("C2HalfCheetah-v0", "c2", "smoke", 0, "cpu", TINY)  # labelled smoke
+    run_codesign(settings, out, progress=False)
     return out
 
 

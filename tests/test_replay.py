@@ -19,10 +19,11 @@ from tiny_run import make_tiny_sweep
 
 import c2envs  # noqa: F401  (registers the C2 env ids)
 from c2algos import AdaptiveBCTD3
-from c2algos.codesign import RunConfig, make_env
+from c2algos.codesign import make_env
 from c2algos.codesign.trainer import rollout
 from c2bench.cli import main as c2_main
 from c2bench.evaluate import evaluate_run
+from c2bench.run_settings import RunSettings
 from c2bench.rundir import RunDirectory
 
 
@@ -72,7 +73,7 @@ def _plugin(folder: Path, name: str, marker: Path, monkeypatch: pytest.MonkeyPat
 
 def _sb3_returns(run: RunDirectory, iteration: int, seeds: list[int]) -> list[float]:
     """The returns of SB3's own ``load`` of the iteration's zip (which unpickles it)."""
-    config = RunConfig.from_dict(run.read_config())
+    config = RunSettings.from_saved(run.read_config()).config
     env = make_env(config)
     record = run.read_designs()[iteration]
     env.unwrapped.set_morph(list(record["morph"].values()))

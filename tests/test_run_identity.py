@@ -19,7 +19,7 @@ import torch as th
 from test_reliability import TINY, cli_args, kill_at_checkpoint
 
 import c2envs  # noqa: F401
-from c2bench import RunDirectory, resolve_config, run_codesign
+from c2bench import RunDirectory, RunSettings, resolve_config, run_codesign
 from c2bench.cli import main as c2_main
 from c2bench.leaderboard.cli import main as bench_main
 from c2bench.rundir import RunDataError, tree_snapshot
@@ -297,9 +297,11 @@ def test_a_resumed_run_is_byte_identical_but_for_timings(finished, tmp_path, mon
     with pytest.raises(SystemExit):
         run_codesign(config(), out, progress=False)
     monkeypatch.undo()
-    run_codesign(config(), out, resume=True, progress=False)
+    # A label is not a setting: resumed under the profile's name, the run keeps its own.
+    run_codesign(RunSettings(config(), "smoke"), out, resume=True, progress=False)
     reference = RunDirectory(finished / "hc1")
     ours = RunDirectory(out)
+    assert ours.read_config()["profile"] == ours.read_summary()["profile"] == "custom"
     assert ours.episodes.read_bytes() == reference.episodes.read_bytes()
     assert b"\r" not in ours.episodes.read_bytes()
 

@@ -127,8 +127,6 @@ class RunConfig:
     # module builds its learners from this config, so this module does not import it.
     method: str = hp("c2", "co-design method (a key of c2algos.codesign.METHODS)")
     seed: int = hp(0, "seed of every random draw of the run", low=0)
-    profile: str = hp("paper", "name of the profile the values came from")
-    description: str = hp("", "free text shown in reports")
     device: str = hp("auto", "torch device: auto, cpu, cuda or cuda:N")
     precision: str = hp(
         "fp32", "matmul precision of the networks (bf16: autocast)", choices=_precisions
