@@ -38,9 +38,10 @@ autoreset and vector envs keep it.
 ``set_wrapper_attr("morph", m)`` and its vector envs' ``set_attr("morph", ...)`` reach the
 env. SB3's ``VecEnv.set_attr`` assigns on the outermost wrapper: it reaches the env when that
 wrapper is a :class:`MorphWrapper` (``make_vec_env(..., wrapper_class=MorphWrapper)``); on
-SB3's own ``Monitor`` it would create an attribute that nothing reads, so use
-:func:`c2envs.vector.set_morphs` (any vector env, all or nothing) or
-``env_method("set_morph", m)`` there. c2envs patches no Gymnasium or SB3 class.
+SB3's own ``Monitor`` it creates an attribute that nothing reads, which the next ``reset()``
+refuses with a ``ValueError`` (and removes). :func:`c2envs.vector.set_morphs` (any vector env,
+all or nothing) and ``env_method("set_morph", m)`` work through any wrapper. c2envs patches no
+Gymnasium or SB3 class.
 
 **Reset options and TimeLimit.** ``gymnasium.make`` puts ``TimeLimit`` around the env, and
 ``TimeLimit.reset`` zeroes its step counter before it calls the env. The registered ids add
@@ -59,6 +60,7 @@ from __future__ import annotations
 
 import functools
 import numbers
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -375,9 +377,46 @@ class MorphWrapper(gymnasium.Wrapper, RecordConstructorArgs):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
+        _refuse_unread_designs(self)
         if options and options.get("morph") is not None:
             self.env.unwrapped.validate_morph(options["morph"])
         return self.env.reset(seed=seed, options=options)
+
+
+_DESIGN_ATTRS = ("morph", "pending_morph")
+
+
+def _refuse_unread_designs(wrapper: MorphWrapper) -> None:
+    """Raise if a wrapper around ``wrapper`` holds a design of its own, which nothing reads.
+
+    SB3's ``VecEnv.set_attr("morph", m)`` assigns on each sub-env's outermost wrapper; when that
+    is SB3's ``Monitor``, ``m`` becomes an attribute of the Monitor and the body never changes.
+    Intercepting the assignment would mean patching ``Monitor`` or ``gymnasium.Wrapper``, so
+    the mistake is caught here instead, at the reset where the design would have taken effect.
+    The wrappers around this one appear only on the call stack of this reset (each wrapper's
+    ``reset`` calls the one beneath). The stray attribute is removed before raising, so the env
+    stays usable with its design unchanged.
+    """
+    inner, frame = wrapper, sys._getframe(2)  # 0: here, 1: MorphWrapper.reset, 2: its caller
+    while frame is not None:
+        outer = frame.f_locals.get("self")
+        if outer is inner:  # a wrapper's reset calling its super().reset
+            frame = frame.f_back
+            continue
+        if not isinstance(outer, gymnasium.Wrapper) or outer.env is not inner:
+            return
+        stray = [name for name in _DESIGN_ATTRS if name in vars(outer)]
+        if stray:
+            for name in stray:
+                delattr(outer, name)
+            raise ValueError(
+                f"{stray[0]} was assigned on the wrapper {type(outer).__name__}, which does not "
+                "pass it to the env (SB3's VecEnv.set_attr assigns on the outermost wrapper); "
+                "the design is unchanged. Set it with make_vec_env(..., "
+                "wrapper_class=c2envs.MorphWrapper), env_method('set_morph', m) or "
+                "c2envs.set_morphs(vec_env, designs)"
+            )
+        inner, frame = outer, frame.f_back
 
 
 # The wrapper's name up to 0.2.0: env specs recorded then (Minari datasets, pickled specs)

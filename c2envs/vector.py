@@ -12,7 +12,7 @@ next autoreset.
 
 Gymnasium's vector ``set_attr("morph", values)`` also works, and SB3's when each sub-env's
 outermost wrapper is a :class:`~c2envs.morphology.MorphWrapper` (``make_vec_env(...,
-wrapper_class=MorphWrapper)``; on SB3's bare ``Monitor`` it sets an attribute nothing reads),
+wrapper_class=MorphWrapper)``; on SB3's bare ``Monitor`` the next reset refuses it),
 but sub-env by sub-env: with one bad design, the sub-envs before it have already changed,
 and an SB3 ``SubprocVecEnv`` worker dies on the ``ValueError``. :func:`set_morphs` validates
 every design first, without raising inside the workers, and needs no wrapper.

@@ -379,13 +379,18 @@ def test_design_env_fns_build_each_sub_env_on_its_design(env_id):
         design_env_fns(env_id, [designs[0], ["1.2"] * n])
 
 
-def test_on_sb3s_bare_monitor_set_attr_does_not_reach_the_env_and_env_method_does():
-    # What docs/environments.md says: without MorphWrapper outermost, SB3's set_attr creates
-    # an attribute on the Monitor (nothing intercepts it without patching a class);
-    # env_method("set_morph") and set_morphs reach the env through any wrapper.
-    v = make_vec_env("C2HalfCheetah-v0", n_envs=2, env_kwargs={"max_episode_steps": 5})
+@pytest.mark.parametrize("outer", [None, gym.wrappers.RecordEpisodeStatistics])
+def test_on_sb3s_bare_monitor_set_attr_fails_loudly_and_env_method_works(outer):
+    # Without MorphWrapper outermost, SB3's set_attr creates an attribute on the Monitor (or
+    # on any wrapper outside it); the next reset refuses it, removes it, and the env goes on.
+    v = make_vec_env(
+        "C2HalfCheetah-v0", n_envs=2, env_kwargs={"max_episode_steps": 5}, wrapper_class=outer
+    )
     v.set_attr("morph", [1.4] * 6, indices=[0])
-    assert np.array_equal(v.reset()[0, -6:], np.ones(6))  # unread: the body is the stock one
+    name = (outer or Monitor).__name__
+    with pytest.raises(ValueError, match=rf"morph was assigned on the wrapper {name}.*unchanged"):
+        v.reset()
+    assert np.array_equal(v.reset()[0, -6:], np.ones(6))  # usable, on the stock body
     v.env_method("set_morph", [1.3] * 6, indices=[0])
     set_morphs(v, [None, [0.7] * 6])
     assert np.array_equal(v.reset()[:, -6:], np.array([[1.3] * 6, [0.7] * 6]))
