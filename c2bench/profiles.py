@@ -138,14 +138,6 @@ def resolve_run(
     return RunSettings(config, name, description)
 
 
-def resolve_config(
-    env_id: str,
-    method: str,
-    profile: str = DEFAULT_PROFILE,
-    seed: int = 0,
-    device: str = "auto",
-    overrides: dict[str, Any] | None = None,
-    env_kwargs: dict[str, Any] | None = None,
-) -> RunConfig:
-    """The algorithm config of :func:`resolve_run` (the same arguments, the same errors)."""
-    return resolve_run(env_id, method, profile, seed, device, overrides, env_kwargs).config
+def resolve_config(*args: Any, **kwargs: Any) -> RunConfig:
+    """The algorithm config of :func:`resolve_run`: the same arguments, the same errors."""
+    return resolve_run(*args, **kwargs).config
