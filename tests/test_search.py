@@ -1,5 +1,8 @@
 """The design search, fed known test functions in place of the Q-surrogate; the GP of GP-UCB."""
 
+import subprocess
+import sys
+
 import numpy as np
 import optuna
 import pytest
@@ -93,6 +96,39 @@ def test_pso_finds_the_optimum_within_bounds():
     assert np.all(allx >= LOW - 1e-12) and np.all(allx <= HIGH + 1e-12)
     np.testing.assert_allclose(result.best_design, OPTIMUM, atol=0.05)
     assert result.best_value > random_search_best(40 * 60, 0) - 1e-3
+
+
+PSO_IN_A_FRESH_PROCESS = """
+import logging, os, sys
+import numpy as np
+mine = logging.StreamHandler(sys.stdout)
+logging.getLogger().addHandler(mine)
+from c2algos.codesign.search import pso_search
+low, high = np.full(3, 0.5), np.full(3, 1.5)
+f = lambda x: -((x - 0.8) ** 2).sum(1)
+ours = pso_search(f, low, high, seed=4, n_particles=20, iterations=15)
+assert logging.getLogger().handlers == [mine] and logging.getLogger().level == logging.WARNING
+assert not os.path.exists("report.log") and "LOG_CFG" not in os.environ
+import pyswarms  # the stock optimiser from the same seed, its side effects and all
+np.random.seed(4)
+opt = pyswarms.single.GlobalBestPSO(20, 3, {"c1": 0.5, "c2": 0.3, "w": 0.9}, bounds=(low, high))
+cost, pos = opt.optimize(lambda x: -f(x), iters=15, verbose=False)
+assert np.array_equal(ours.best_design, pos) and ours.best_value == -cost
+assert os.path.exists("report.log")
+"""
+
+
+def test_pso_leaves_the_processs_logging_alone_and_matches_pyswarms(tmp_path):
+    # pyswarms' Reporter replaces the root logger's handlers and opens ./report.log, at
+    # import and in every optimiser, unless LOG_CFG names a config (c2algos._pyswarms).
+    done = subprocess.run(
+        [sys.executable, "-c", PSO_IN_A_FRESH_PROCESS],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr
 
 
 def test_unknown_sampler_is_rejected(tmp_path):

@@ -419,12 +419,21 @@ def pso_search(
     """
     import logging
 
-    import pyswarms
+    from c2algos import _pyswarms
 
     logging.getLogger("pyswarms").setLevel(logging.WARNING)
     state = np.random.get_state()
-    np.random.seed(seed % 2**32)
+    np.random.seed(seed % 2**32)  # before the optimiser, which draws the swarm
     try:
+        with _pyswarms.quiet():  # pyswarms reconfigures the process's logging unless told not to
+            import pyswarms
+
+            optimizer = pyswarms.single.GlobalBestPSO(
+                n_particles=n_particles,
+                dimensions=len(low),
+                options={"c1": c1, "c2": c2, "w": w},
+                bounds=(np.asarray(low, float), np.asarray(high, float)),
+            )
         evaluated: list[tuple[np.ndarray, np.ndarray]] = []
 
         def cost(x: np.ndarray) -> np.ndarray:
@@ -432,12 +441,6 @@ def pso_search(
             evaluated.append((x.copy(), values))
             return -values  # pyswarms minimises
 
-        optimizer = pyswarms.single.GlobalBestPSO(
-            n_particles=n_particles,
-            dimensions=len(low),
-            options={"c1": c1, "c2": c2, "w": w},
-            bounds=(np.asarray(low, float), np.asarray(high, float)),
-        )
         best_cost, best_pos = optimizer.optimize(cost, iters=iterations, verbose=False)
     finally:
         np.random.set_state(state)

@@ -1,0 +1,34 @@
+"""pyswarms without its logging side effects (checked against pyswarms 1.3.0).
+
+Every pyswarms ``Reporter`` (one is built when ``pyswarms.backend`` is imported, others by each
+optimiser and its handlers) applies a logging config to the whole process: by default it
+replaces the root logger's handlers with its own at level INFO, one of them a file
+``report.log`` in the working directory. It reads the config from the YAML file that the
+environment variable ``LOG_CFG`` names, where one is set; :func:`quiet` names a config that
+changes nothing while pyswarms is imported and its optimisers are built, so a user's logging
+stays as it was and no file appears.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator
+from importlib import resources
+
+_CONFIG = "pyswarms_logging.yaml"
+
+
+@contextlib.contextmanager
+def quiet() -> Iterator[None]:
+    """Import pyswarms and build its optimisers inside this block."""
+    with resources.as_file(resources.files("c2algos") / _CONFIG) as path:
+        saved = os.environ.get("LOG_CFG")
+        os.environ["LOG_CFG"] = str(path)
+        try:
+            yield
+        finally:
+            if saved is None:
+                del os.environ["LOG_CFG"]
+            else:
+                os.environ["LOG_CFG"] = saved
