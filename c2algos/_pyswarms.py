@@ -6,7 +6,7 @@ replaces the root logger's handlers with its own at level INFO, one of them a fi
 ``report.log`` in the working directory. It reads the config from the YAML file that the
 environment variable ``LOG_CFG`` names, where one is set; :func:`quiet` names a config that
 changes nothing while pyswarms is imported and its optimisers are built, so a user's logging
-stays as it was and no file appears.
+stays as it was and no file appears. A ``LOG_CFG`` the user set is left to do what they chose.
 """
 
 from __future__ import annotations
@@ -22,13 +22,12 @@ _CONFIG = "pyswarms_logging.yaml"
 @contextlib.contextmanager
 def quiet() -> Iterator[None]:
     """Import pyswarms and build its optimisers inside this block."""
+    if "LOG_CFG" in os.environ:  # the user's own config of pyswarms' logging
+        yield
+        return
     with resources.as_file(resources.files("c2algos") / _CONFIG) as path:
-        saved = os.environ.get("LOG_CFG")
         os.environ["LOG_CFG"] = str(path)
         try:
             yield
         finally:
-            if saved is None:
-                del os.environ["LOG_CFG"]
-            else:
-                os.environ["LOG_CFG"] = saved
+            del os.environ["LOG_CFG"]
