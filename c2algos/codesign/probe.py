@@ -22,6 +22,11 @@ a generator of its own seed, its episodes run on envs of its own with fixed rese
 its policy acts deterministically (no torch draws). A run with and without it writes the same
 designs and episodes. The episodes of all probe designs step in lockstep, so the policy runs
 one batched forward pass per step.
+
+Cost of 16 probe designs per iteration at the ``tenth`` profile (``probe.jsonl``'s ``seconds``
+and ``benchmarks/iteration_cost.py``, a 2-core AMD EPYC beside a 2-run sweep): 1.5-5 s on
+C2HalfCheetah-v0 (about 1 min of a 40-58 min run), 9 s on C2Ant-v0, 14-40 s on C2Quadruped-v0
+(PyBullet; 6-9 % of a run).
 """
 
 from __future__ import annotations
