@@ -1,7 +1,8 @@
 """The run directory: the one owner of its file format.
 
 ================================  ==========================================================
-``config.json``                   the full resolved :class:`~c2algos.codesign.RunConfig`
+``config.json``                   the full resolved config and its profile's labels
+                                  (:class:`~c2bench.run_settings.RunSettings`)
 ``identity.json``                 the run's creation id, written once with ``config.json``
 ``designs.jsonl``                 one JSON object per finished design iteration
 ``episodes.csv``                  one row per training episode (:data:`EPISODE_COLUMNS`)
