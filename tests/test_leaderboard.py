@@ -592,6 +592,18 @@ def test_seed_selects_runs_and_an_unplanned_seed_is_an_error(tmp_path: Path, fak
     assert not run_dir_for(out, "", HC, "c2", 2).exists()
 
 
+def test_method_selects_runs_and_an_unswept_method_is_an_error(tmp_path: Path, fake_c2) -> None:
+    exp = parse_experiment({**VALID, "methods": ["c2", "random"], "seeds": 2}, check_names=False)
+    out = tmp_path / "sweep"
+    results = run_experiment(exp, out, workers=2, methods=["random"], echo=lambda _: None)
+    assert sorted(r.spec.label for r in results) == [f"{HC}/random/seed0", f"{HC}/random/seed1"]
+    assert not run_dir_for(out, "", HC, "c2", 0).exists()
+    with pytest.raises(
+        ValueError, match=r"method\(s\) \['coadapt_sp'\] not in the sweep; its methods are"
+    ):
+        run_experiment(exp, out, methods=["coadapt_sp"], echo=lambda _: None)
+
+
 def test_order_seed_runs_every_seed_0_before_any_seed_1(tmp_path: Path, fake_c2) -> None:
     exp = parse_experiment({**VALID, "methods": ["c2", "random"], "seeds": 2}, check_names=False)
     labels = {

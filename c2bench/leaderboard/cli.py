@@ -3,7 +3,7 @@
 ::
 
     c2 bench run EXPERIMENT_FILE --out DIR [--workers N] [--launcher local|ray] [--group G]...
-                 [--seed N]... [--order plan|seed]
+                 [--seed N]... [--method M]... [--order plan|seed]
     c2 bench report DIR [--no-plots] [--strict] [--complete-only]
 
 ``c2 bench run`` runs every planned run of the experiment file (schema and layout in
@@ -68,6 +68,14 @@ def add_bench_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
         help="run only this seed (e.g. seed 0 of every method first); repeatable",
     )
     run.add_argument(
+        "--method",
+        dest="methods",
+        action="append",
+        default=None,
+        metavar="M",
+        help="run only this method's runs (e.g. the arms a question needs first); repeatable",
+    )
+    run.add_argument(
         "--order",
         choices=("plan", "seed"),
         default="plan",
@@ -102,6 +110,8 @@ def _resume_hint(args: argparse.Namespace) -> str:
         argv += ["--group", group]
     for seed in args.seeds or ():
         argv += ["--seed", str(seed)]
+    for method in args.methods or ():
+        argv += ["--method", method]
     if args.order != "plan":
         argv += ["--order", args.order]
     return shlex.join(argv)
@@ -124,6 +134,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             launcher=args.launcher,
             groups=args.groups,
             seeds=args.seeds,
+            methods=args.methods,
             order=args.order,
         )
     except RunLockedError as err:

@@ -341,10 +341,11 @@ def run_experiment(
     base_command: Sequence[str] | None = None,
     groups: Sequence[str] | None = None,
     seeds: Sequence[int] | None = None,
+    methods: Sequence[str] | None = None,
     order: str = "plan",
     echo: Callable[[str], None] = print,
 ) -> list[RunResult]:
-    """Run every run of ``experiment`` (of ``groups`` and ``seeds`` only, if given) that is not
+    """Run every run of ``experiment`` (of ``groups``, ``seeds`` and ``methods`` only, if given) that is not
     complete, in the order of :func:`plan_runs` (``order="plan"``) or seed by seed
     (``order="seed"``: every run's seed 0, then every seed 1, each in plan order).
 
@@ -354,7 +355,8 @@ def run_experiment(
     Raises:
         RunLockedError: another process runs a sweep in ``out``.
         SweepInterrupted: SIGINT or SIGTERM arrived; the running runs were stopped.
-        ValueError: an unknown launcher, order or group, or a seed that none of the groups runs.
+        ValueError: an unknown launcher, order or group, or a seed or method that none of the
+            groups runs.
     """
     if launcher not in LAUNCHERS:
         raise ValueError(f"launcher {launcher!r} must be one of {LAUNCHERS}")
@@ -370,13 +372,21 @@ def run_experiment(
     unplanned = sorted(set(seeds or ()) - set(planned))
     if unplanned:
         raise ValueError(f"seed(s) {unplanned} not in the sweep; its seeds are {planned}")
+    swept = sorted(
+        {m for g in experiment.groups if not groups or g.name in groups for m in g.methods}
+    )
+    unswept = sorted(set(methods or ()) - set(swept))
+    if unswept:
+        raise ValueError(f"method(s) {unswept} not in the sweep; its methods are {swept}")
     out = Path(out)
     with RunDirectory(out).lock():
         atomic_write_text(out / EXPERIMENT_JSON, json.dumps(experiment.to_dict(), indent=2) + "\n")
         specs = [
             s
             for s in plan_runs(experiment, out)
-            if (not groups or s.group in groups) and (not seeds or s.seed in seeds)
+            if (not groups or s.group in groups)
+            and (not seeds or s.seed in seeds)
+            and (not methods or s.method in methods)
         ]
         if order == "seed":
             specs.sort(key=lambda spec: spec.seed)  # stable: plan order within a seed
