@@ -395,6 +395,10 @@ def test_on_sb3s_bare_monitor_set_attr_fails_loudly_and_env_method_works(outer):
     set_morphs(v, [None, [0.7] * 6])
     assert np.array_equal(v.reset()[:, -6:], np.array([[1.3] * 6, [0.7] * 6]))
     v.close()
+    # Gymnasium's set_wrapper_attr descends to the MorphWrapper: no stray attribute to refuse.
+    env = gym.wrappers.RecordEpisodeStatistics(gym.make("C2HalfCheetah-v0"))
+    env.set_wrapper_attr("morph", [1.2] * 6)
+    assert np.array_equal(env.reset(seed=0)[0][-6:], np.full(6, 1.2))
 
 
 def test_sb3_td3_trains_each_sub_env_on_its_own_design():
