@@ -8,6 +8,7 @@ computed by hand.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import functools
 import json
 import math
@@ -23,7 +24,7 @@ import c2envs  # noqa: F401  (registers the env ids the runs name)
 from c2algos.codesign import RunConfig
 from c2algos.codesign.loop import eval_seeds
 from c2bench.leaderboard import cli as bench_cli
-from c2bench.leaderboard.aggregate import best_so_far, build_report, table_columns
+from c2bench.leaderboard.aggregate import PairCheck, best_so_far, build_report, table_columns
 from c2bench.leaderboard.experiment import EXPERIMENT_JSON, parse_experiment, run_dir_for
 from c2bench.leaderboard.paper_table import PAPER_COMPARISONS, PAPER_METHOD_NAMES, PAPER_P_VALUES
 from c2bench.leaderboard.reading import read_runs
@@ -31,6 +32,7 @@ from c2bench.leaderboard.render import (
     ablation_sentence,
     initial_note,
     ordering_sentence,
+    pair_verdict,
     render_markdown,
     settings_lines,
 )
@@ -981,3 +983,13 @@ def test_a_pair_the_paper_found_no_difference_in_claims_no_order(tmp_path: Path)
         "**The paper's ordering c2 > coadapt_tb > coadapt_tp > coadapt_sp > random appears**"
     )
     assert "coadapt_tp vs coadapt_sp: no significant difference, as in the paper" in sentence
+
+
+def test_a_pair_with_one_seed_a_side_gets_no_verdict():
+    # Welch's p needs two seeds a side; "no difference, as in the paper" would claim a result.
+    one = PairCheck("coadapt_sp", "coadapt_tp", 3530.4, 3926.8, 1, 1, None, paper_p=0.1968)
+    assert pair_verdict(one) == (
+        "not tested yet (coadapt_tp > coadapt_sp on 1 and 1 seeds; p = n/a)"
+    )
+    two = dataclasses.replace(one, n_a=2, n_b=2, p=0.4)
+    assert pair_verdict(two) == "no significant difference, as in the paper (p = 0.4000)"

@@ -112,6 +112,9 @@ def settings_lines(table: Table) -> list[str]:
 def pair_verdict(c: PairCheck) -> str:
     """Our result on one pair, worded against the paper's (``c.a`` is the paper's better)."""
     p = format_p(c.p)
+    if c.p is None:  # Welch's test needs two seeds a side: no verdict either way yet
+        order = f"{c.a} > {c.b}" if c.same_order else f"{c.b} > {c.a}"
+        return f"not tested yet ({order} on {c.n_a} and {c.n_b} seeds; p = n/a)"
     if c.paper_differs is False:  # the paper's own test found no difference
         if c.significant:
             high, low = (c.a, c.b) if c.same_order else (c.b, c.a)
