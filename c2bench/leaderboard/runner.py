@@ -40,7 +40,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import IO, Literal
+from typing import IO, Any, Literal
 
 from c2bench.exit_codes import EXIT_INTERRUPTED, EXIT_LOCKED
 from c2bench.leaderboard.experiment import EXPERIMENT_JSON, Experiment, RunSpec, plan_runs
@@ -332,6 +332,13 @@ def run_ray(
     return results, not_started
 
 
+def _check_in_sweep(what: str, chosen: Sequence[Any] | None, swept: set[Any]) -> None:
+    """Refuse a selected seed or method that none of the selected groups runs."""
+    missing = sorted(set(chosen or ()) - swept)
+    if missing:
+        raise ValueError(f"{what}(s) {missing} not in the sweep; its {what}s are {sorted(swept)}")
+
+
 def run_experiment(
     experiment: Experiment,
     out: Path,
@@ -345,8 +352,8 @@ def run_experiment(
     order: str = "plan",
     echo: Callable[[str], None] = print,
 ) -> list[RunResult]:
-    """Run every run of ``experiment`` (of ``groups``, ``seeds`` and ``methods`` only, if given) that is not
-    complete, in the order of :func:`plan_runs` (``order="plan"``) or seed by seed
+    """Run every run of ``experiment`` (of ``groups``, ``seeds`` and ``methods`` only, if
+    given) that is not complete, in the order of :func:`plan_runs` (``order="plan"``) or seed by seed
     (``order="seed"``: every run's seed 0, then every seed 1, each in plan order).
 
     Writes ``out/experiment.json``, skips complete runs, resumes partial ones, and returns the
@@ -366,18 +373,9 @@ def run_experiment(
     unknown = sorted(set(groups or ()) - set(names))
     if unknown:
         raise ValueError(f"unknown group(s) {unknown}; the experiment has {names}")
-    planned = sorted(
-        {s for g in experiment.groups if not groups or g.name in groups for s in g.seeds}
-    )
-    unplanned = sorted(set(seeds or ()) - set(planned))
-    if unplanned:
-        raise ValueError(f"seed(s) {unplanned} not in the sweep; its seeds are {planned}")
-    swept = sorted(
-        {m for g in experiment.groups if not groups or g.name in groups for m in g.methods}
-    )
-    unswept = sorted(set(methods or ()) - set(swept))
-    if unswept:
-        raise ValueError(f"method(s) {unswept} not in the sweep; its methods are {swept}")
+    chosen = [g for g in experiment.groups if not groups or g.name in groups]
+    _check_in_sweep("seed", seeds, {s for g in chosen for s in g.seeds})
+    _check_in_sweep("method", methods, {m for g in chosen for m in g.methods})
     out = Path(out)
     with RunDirectory(out).lock():
         atomic_write_text(out / EXPERIMENT_JSON, json.dumps(experiment.to_dict(), indent=2) + "\n")
