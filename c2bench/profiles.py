@@ -113,9 +113,7 @@ def resolve_run(
     its flag), and any invalid value, before anything is written.
     """
     name, values = load_profile(profile)
-    description = values.pop("description", "")
-    if not isinstance(description, str):
-        raise ValueError(f"profile {name!r}: description = {description!r} must be a string")
+    description = values.pop("description", "")  # a label (RunSettings checks it), no field
     overrides = dict(overrides or {})
     flags = sorted(set(overrides) & set(IDENTITY_KEYS))
     if flags:

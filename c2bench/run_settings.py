@@ -35,6 +35,12 @@ class RunSettings:
     profile: str = UNPROFILED
     description: str = ""
 
+    def __post_init__(self) -> None:
+        for key in LABEL_KEYS:
+            value = getattr(self, key)
+            if not isinstance(value, str):
+                raise ValueError(f"{key} = {value!r} must be a string")
+
     @classmethod
     def of(cls, config: RunConfig | RunSettings) -> RunSettings:
         """``config`` itself, or a bare config labelled :data:`UNPROFILED`."""
@@ -50,9 +56,5 @@ class RunSettings:
         :meth:`RunConfig.from_saved`). A config saved without labels reads as
         :data:`UNPROFILED`."""
         fields = {k: v for k, v in values.items() if k not in LABEL_KEYS}
-        profile = values.get("profile", UNPROFILED)
-        description = values.get("description", "")
-        for key, value in (("profile", profile), ("description", description)):
-            if not isinstance(value, str):
-                raise ValueError(f"{key} = {value!r} must be a string")
-        return cls(RunConfig.from_saved(fields), profile, description)
+        labels = {k: values[k] for k in LABEL_KEYS if k in values}
+        return cls(RunConfig.from_saved(fields), **labels)
