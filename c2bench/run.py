@@ -18,6 +18,8 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any
 
+import torch
+
 from c2algos.codesign import CoDesign, RunConfig
 from c2algos.codesign.loop import check_config, resolve_device
 from c2algos.codesign.trainer import Chunk
@@ -120,7 +122,7 @@ class CoDesignRun:
         )
         self._stack.callback(self.codesign.close)
         if not resume:
-            self.dir.create(self.settings.to_dict())
+            self.dir.create(self.settings.to_dict(), torch_threads=torch.get_num_threads())
         if loaded is None:
             self.coverage: dict[str, Any] = {"design_rows": 0, "episode_rows": 0, "chunks": {}}
             self._checkpoint()
@@ -128,6 +130,15 @@ class CoDesignRun:
             state, self.coverage, warning = loaded
             if warning:
                 warnings.warn(f"{self.dir.root}: {warning}", stacklevel=2)
+            started, now = self.dir.torch_threads(), torch.get_num_threads()
+            if started is not None and started != now:
+                warnings.warn(
+                    f"{self.dir.root}: the run started with {started} torch threads and "
+                    f"resumes with {now}: its floats, and so its later designs, may differ "
+                    f"from an uninterrupted run's (c2 run --resume --threads {started} "
+                    "reproduces it)",
+                    stacklevel=2,
+                )
             self.dir.restore(self.coverage)
             self.codesign.load_state_dict(state, self.dir.load_chunks(self.coverage["chunks"]))
             best = self.codesign.progress.best

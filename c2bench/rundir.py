@@ -3,7 +3,8 @@
 ================================  ==========================================================
 ``config.json``                   the full resolved config and its profile's labels
                                   (:class:`~c2bench.run_settings.RunSettings`)
-``identity.json``                 the run's creation id, written once with ``config.json``
+``identity.json``                 the run's creation id and torch thread count, written
+                                  once with ``config.json``
 ``designs.jsonl``                 one JSON object per finished design iteration
 ``episodes.csv``                  one row per training episode (:data:`EPISODE_COLUMNS`)
 ``optuna.journal``                the Optuna studies (``optuna-dashboard optuna.journal``)
@@ -288,10 +289,13 @@ class RunDirectory:
         return stray
 
     # ------------------------------------------------------------------ config, identity
-    def create(self, config: dict[str, Any]) -> None:
-        """Start a run here: a fresh creation id (``identity.json``), then ``config.json``."""
+    def create(self, config: dict[str, Any], torch_threads: int | None = None) -> None:
+        """Start a run here: a fresh creation id (``identity.json``, with the torch thread
+        count the run starts with, see :meth:`torch_threads`), then ``config.json``."""
         created = datetime.now(timezone.utc).isoformat(timespec="seconds")
-        record = {"run_id": uuid.uuid4().hex, "created": created}
+        record: dict[str, Any] = {"run_id": uuid.uuid4().hex, "created": created}
+        if torch_threads is not None:
+            record["torch_threads"] = torch_threads
         atomic_write_text(self._inside(self.identity_file), json.dumps(record) + "\n")
         atomic_write_text(self._inside(self.config), json.dumps(config, indent=2) + "\n")
         self._identity = None
@@ -323,6 +327,15 @@ class RunDirectory:
             }
             self._saved_settings = _settings(config)
         return self._identity
+
+    def torch_threads(self) -> int | None:
+        """The torch intra-op thread count the run started with, or ``None`` where
+        ``identity.json`` does not say (runs made before it did). Another count gives other
+        floating-point sums, so a resume reproduces the uninterrupted run only with this one."""
+        if not self.identity_file.exists():
+            return None
+        threads = self._read_json(self.identity_file).get("torch_threads")
+        return threads if isinstance(threads, int) else None
 
     def _stamp(self) -> dict[str, Any] | None:
         """The identity a checkpoint carries: the config's settings as saved (not their hash),

@@ -8,12 +8,15 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import pytest  # noqa: E402
 import torch as th  # noqa: E402
 
+# One torch thread, as `c2 run` uses by default: on a small shared CPU (and with pytest -n 2),
+# intra-op threads contend and slow small networks down many-fold, and a run made in-process
+# (a module-scoped fixture's, before any function fixture applies) must give the same floats
+# as the same run through the CLI.
+th.set_num_threads(1)
+
 
 @pytest.fixture(autouse=True)
 def one_torch_thread():
-    # On a small shared CPU (and with pytest -n 2), intra-op threads contend and slow small
-    # networks down many-fold.
-    threads = th.get_num_threads()
-    th.set_num_threads(1)
+    """Undo a test's own thread count (``c2_main(["run", "--threads", "2", ...])``)."""
     yield
-    th.set_num_threads(threads)
+    th.set_num_threads(1)

@@ -12,27 +12,14 @@ import numpy as np
 import optuna
 import pytest
 import torch as th
+from budgets import TINY as BUDGET
 
 import c2envs  # noqa: F401
 from c2bench import RunDirectory, resolve_config, resolve_run, run_codesign
 from c2bench.cli import main as c2_main
 from c2bench.history import HISTORY_STUDY
 
-TINY = {
-    "episode_length": 40,
-    "design_iterations": 3,
-    "n_initial_designs": 1,
-    "initial_episodes": 2,
-    "episodes_per_design": 1,
-    "ind_updates_per_episode": 10,
-    "pop_updates_per_episode": 10,
-    "batch_size": 16,
-    "net_arch": [16, 16],
-    "search_random_steps": 3,
-    "search_bo_steps": 1,
-    "surrogate_states": 4,
-    "eval_episodes": 2,
-}
+TINY = {**BUDGET, "episodes_per_design": 1, "eval_episodes": 2}
 
 
 def tiny(env_id="C2HalfCheetah-v0", method="c2", env_kwargs=None, **extra):

@@ -12,31 +12,17 @@ import stat
 import subprocess
 import sys
 import time
+import warnings
 
 import pytest
 import torch as th
+from budgets import TINY
 
 import c2envs  # noqa: F401
 from c2bench import CoDesignRun, RunDirectory, resolve_config, run_codesign
 from c2bench import rundir as rundir_module
 from c2bench.cli import main as c2_main
 from c2bench.rundir import RunDataError
-
-TINY = {
-    "episode_length": 30,
-    "design_iterations": 3,
-    "n_initial_designs": 1,
-    "initial_episodes": 2,
-    "episodes_per_design": 2,
-    "ind_updates_per_episode": 10,
-    "pop_updates_per_episode": 10,
-    "batch_size": 16,
-    "net_arch": [16, 16],
-    "search_random_steps": 3,
-    "search_bo_steps": 1,
-    "surrogate_states": 4,
-    "eval_episodes": 1,
-}
 
 
 def cli_args(out, *extra, seed=1, **overrides):
@@ -108,6 +94,22 @@ def test_kill_before_the_first_checkpoint_resumes_cleanly(tmp_path, monkeypatch,
     monkeypatch.undo()
     run_codesign(config(), out, resume=True, progress=False)
     same_results(out, reference)
+
+
+def test_a_resume_under_another_torch_thread_count_warns(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    kill_at_checkpoint(monkeypatch, 2)
+    with pytest.raises(SystemExit):
+        run_codesign(config(), out, progress=False)
+    monkeypatch.undo()
+    assert RunDirectory(out).torch_threads() == 1  # conftest's count
+    th.set_num_threads(2)
+    with pytest.warns(UserWarning, match="started with 1 torch threads and resumes with 2"):
+        CoDesignRun(config(), out, resume=True, progress=False)._stack.close()
+    th.set_num_threads(1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the count it started with: no warning
+        run_codesign(config(), out, resume=True, progress=False)
 
 
 def test_resume_with_the_checkpoints_deleted_starts_over(tmp_path, reference):

@@ -94,9 +94,9 @@ def test_a_checkpoint_of_another_config_is_refused_naming_the_keys(finished, tmp
     out = copy_run(finished, "hc1", tmp_path)
     (out / "summary.json").unlink()
     config = json.loads((out / "config.json").read_text())
-    (out / "config.json").write_text(json.dumps({**config, "batch_size": 32}))
+    (out / "config.json").write_text(json.dumps({**config, "batch_size": 48}))
     before = tree_snapshot(out)
-    assert c2_main(cli_args(out, "--resume", seed=1, **{**SMALL, "batch_size": 32})) == 2
+    assert c2_main(cli_args(out, "--resume", seed=1, **{**SMALL, "batch_size": 48})) == 2
     assert "belongs to another run: config differs in ['batch_size']" in capsys.readouterr().err
     assert tree_snapshot(out) == before
 
