@@ -4,6 +4,8 @@
   sweep directory's layout
 * :mod:`~c2bench.leaderboard.runner`: the sweep (local processes or Ray), lock, skip and
   resume, progress, interruption
+* :mod:`~c2bench.leaderboard.sweep_status`: how far a sweep is and the time left
+  (``c2 bench run --dry-run``)
 * :mod:`~c2bench.leaderboard.reading`: the run directories under a root, checked
 * :mod:`~c2bench.leaderboard.aggregate`: the tables, the budget-matched view, beta, ablations
 * :mod:`~c2bench.leaderboard.plots`: the figures

@@ -24,6 +24,7 @@ each such run left out; with ``--strict`` a problem is an error (exit 1, nothing
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 from pathlib import Path
@@ -82,6 +83,12 @@ def add_bench_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
         help="plan: the file's order (group, env, method, seed); seed: every run's seed 0, "
         "then every seed 1, ... (a sweep stopped early has as many seeds of every method)",
     )
+    run.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="run nothing: list the selected runs (complete, partial, not started) and the time "
+        "left at the pace of the complete runs; reads only, so it can run beside the sweep",
+    )
     run.set_defaults(func=_cmd_run)
     report = sub.add_parser("report", help="aggregate the runs under DIR into the leaderboard")
     report.add_argument("dir", type=Path, help="sweep directory (the --out of bench run)")
@@ -125,6 +132,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         print("c2 bench run: error: --workers must be >= 1", file=sys.stderr)
         return EXIT_INPUT
+    if args.dry_run:
+        return _dry_run(args)
     try:
         experiment = load_experiment(args.experiment)
         results = run_experiment(
@@ -157,6 +166,31 @@ def _cmd_run(args: argparse.Namespace) -> int:
     ok = len(results) - len(failed)
     print(f"{ok} of {len(results)} runs ok; report: c2 bench report {args.out}")
     return EXIT_FAILED if failed else 0
+
+
+def _dry_run(args: argparse.Namespace) -> int:
+    from c2bench.leaderboard.experiment import load_experiment
+    from c2bench.leaderboard.sweep_status import describe_status, sweep_status
+
+    try:
+        experiment = load_experiment(args.experiment)
+        runs = sweep_status(
+            experiment,
+            args.out,
+            groups=args.groups,
+            seeds=args.seeds,
+            methods=args.methods,
+            order=args.order,
+        )
+    except (OSError, ValueError) as err:
+        print(f"c2 bench run: error: {err}", file=sys.stderr)
+        return EXIT_INPUT
+    print(f"{experiment.name} (dry run: nothing is started)")
+    workers = args.workers or os.cpu_count() or 1
+    everything = sweep_status(experiment, args.out)  # every complete run times the others
+    lines = describe_status(runs, everything, workers if args.launcher == "local" else 1)
+    print("\n".join(lines))
+    return 0
 
 
 def _cmd_report(args: argparse.Namespace) -> int:

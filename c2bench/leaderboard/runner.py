@@ -339,6 +339,42 @@ def _check_in_sweep(what: str, chosen: Sequence[Any] | None, swept: set[Any]) ->
         raise ValueError(f"{what}(s) {missing} not in the sweep; its {what}s are {sorted(swept)}")
 
 
+def select_runs(
+    experiment: Experiment,
+    out: Path,
+    *,
+    groups: Sequence[str] | None = None,
+    seeds: Sequence[int] | None = None,
+    methods: Sequence[str] | None = None,
+    order: str = "plan",
+) -> list[RunSpec]:
+    """The runs of ``experiment`` under ``out`` that ``groups``, ``seeds`` and ``methods``
+    select (all where None), in ``order`` (see :func:`run_experiment`).
+
+    Raises:
+        ValueError: an unknown order or group, or a seed or method none of the groups runs.
+    """
+    if order not in ORDERS:
+        raise ValueError(f"order {order!r} must be one of {ORDERS}")
+    names = [g.name for g in experiment.groups]
+    unknown = sorted(set(groups or ()) - set(names))
+    if unknown:
+        raise ValueError(f"unknown group(s) {unknown}; the experiment has {names}")
+    chosen = [g for g in experiment.groups if not groups or g.name in groups]
+    _check_in_sweep("seed", seeds, {s for g in chosen for s in g.seeds})
+    _check_in_sweep("method", methods, {m for g in chosen for m in g.methods})
+    specs = [
+        s
+        for s in plan_runs(experiment, Path(out))
+        if (not groups or s.group in groups)
+        and (not seeds or s.seed in seeds)
+        and (not methods or s.method in methods)
+    ]
+    if order == "seed":
+        specs.sort(key=lambda spec: spec.seed)  # stable: plan order within a seed
+    return specs
+
+
 def run_experiment(
     experiment: Experiment,
     out: Path,
@@ -367,27 +403,10 @@ def run_experiment(
     """
     if launcher not in LAUNCHERS:
         raise ValueError(f"launcher {launcher!r} must be one of {LAUNCHERS}")
-    if order not in ORDERS:
-        raise ValueError(f"order {order!r} must be one of {ORDERS}")
-    names = [g.name for g in experiment.groups]
-    unknown = sorted(set(groups or ()) - set(names))
-    if unknown:
-        raise ValueError(f"unknown group(s) {unknown}; the experiment has {names}")
-    chosen = [g for g in experiment.groups if not groups or g.name in groups]
-    _check_in_sweep("seed", seeds, {s for g in chosen for s in g.seeds})
-    _check_in_sweep("method", methods, {m for g in chosen for m in g.methods})
     out = Path(out)
+    specs = select_runs(experiment, out, groups=groups, seeds=seeds, methods=methods, order=order)
     with RunDirectory(out).lock():
         atomic_write_text(out / EXPERIMENT_JSON, json.dumps(experiment.to_dict(), indent=2) + "\n")
-        specs = [
-            s
-            for s in plan_runs(experiment, out)
-            if (not groups or s.group in groups)
-            and (not seeds or s.seed in seeds)
-            and (not methods or s.method in methods)
-        ]
-        if order == "seed":
-            specs.sort(key=lambda spec: spec.seed)  # stable: plan order within a seed
         status = [run_status(spec.run_dir) for spec in specs]
         todo = [spec for spec, st in zip(specs, status, strict=True) if st != "complete"]
         counts = {s: status.count(s) for s in ("complete", "partial", "missing")}

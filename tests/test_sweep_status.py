@@ -1,0 +1,116 @@
+"""`c2 bench run --dry-run`: how far a sweep is and how long the rest takes."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from c2bench.leaderboard import cli as bench_cli
+from c2bench.leaderboard.experiment import parse_experiment, run_dir_for
+from c2bench.leaderboard.sweep_status import describe_status, seconds_left, sweep_status
+from c2bench.rundir import RunDirectory, tree_snapshot
+
+HC, ANT = "C2HalfCheetah-v0", "C2Ant-v0"
+EXPERIMENT = {
+    "name": "x",
+    "profile": "smoke",
+    "envs": [HC, ANT],
+    "methods": ["c2", "random"],
+    "seeds": 2,
+}
+
+
+def write_run(out: Path, env: str, method: str, seed: int, seconds: list[float], complete: bool):
+    directory = RunDirectory(run_dir_for(out, "", env, method, seed))
+    directory.root.mkdir(parents=True)
+    directory.write_config({"env_id": env, "method": method, "seed": seed})
+    for i, s in enumerate(seconds):
+        directory.append_design(
+            {
+                "iteration": i,
+                "morph": {"a": 1.0},
+                "source": "x",
+                "eval_return": 0.0,
+                "wall_time_s": s,
+            }
+        )
+    if complete:
+        directory.write_summary({"status": "complete"})
+
+
+@pytest.fixture
+def sweep(tmp_path: Path) -> Path:
+    out = tmp_path / "sweep"
+    # Initial iterations cost more than later ones: the estimate must not average them.
+    write_run(out, HC, "c2", 0, [300, 300, 60, 60], complete=True)
+    write_run(out, HC, "c2", 1, [100, 500], complete=False)  # 2 of 4 iterations done
+    write_run(out, HC, "random", 0, [200, 200, 40, 40], complete=True)
+    return out
+
+
+def test_a_run_left_at_an_iteration_needs_the_complete_runs_time_from_there(sweep: Path):
+    exp = parse_experiment(EXPERIMENT, check_names=False)
+    runs = sweep_status(exp, sweep)
+    status = {r.spec.label: (r.status, r.done) for r in runs}
+    assert status[f"{HC}/c2/seed1"] == ("partial", 2)
+    assert status[f"{ANT}/c2/seed0"] == ("missing", 0)
+    left = seconds_left(runs)
+    assert left[f"{HC}/c2/seed0"] == 0.0
+    assert left[f"{HC}/c2/seed1"] == 120.0  # c2 seed 0's iterations 2-3, not half its 720 s
+    assert left[f"{HC}/random/seed1"] == 480.0  # its own method's pace
+    assert left[f"{ANT}/c2/seed0"] is None  # no complete run on the Ant times it
+    lines = describe_status(runs, workers=2)
+    assert f"  {HC}/c2/seed1: partial, 2 iterations done; about 2 min left" in lines
+    assert f"  {ANT}/random/seed1: not started; time unknown" in lines
+    assert lines[-1] == (
+        "8 runs: 2 complete, 1 partial, 5 not started; left: about 0.2 run-hours "
+        "(about 0.1 h with 2 workers), and 4 runs whose env has no complete run to time them"
+    )
+
+
+def test_a_method_without_complete_runs_takes_its_envs_pace(tmp_path: Path):
+    out = tmp_path / "sweep"
+    write_run(out, HC, "c2", 0, [300, 60], complete=True)
+    write_run(out, HC, "random", 0, [100, 20], complete=True)
+    exp = parse_experiment(
+        {**EXPERIMENT, "envs": [HC], "methods": ["c2", "random", "coadapt_tb"]}, check_names=False
+    )
+    left = seconds_left(sweep_status(exp, out))
+    assert left[f"{HC}/coadapt_tb/seed0"] == 240.0  # the mean of c2's 360 s and random's 120 s
+    # A selection is timed by the whole sweep's complete runs.
+    selected = sweep_status(exp, out, methods=["coadapt_tb"])
+    assert seconds_left(selected)[f"{HC}/coadapt_tb/seed0"] is None
+    assert seconds_left(selected, sweep_status(exp, out))[f"{HC}/coadapt_tb/seed0"] == 240.0
+
+
+def test_dry_run_starts_nothing_and_writes_nothing(sweep: Path, tmp_path: Path, capsys):
+    toml = tmp_path / "e.toml"
+    toml.write_text(
+        f'name = "x"\nprofile = "smoke"\nenvs = ["{HC}"]\nmethods = ["c2", "random"]\nseeds = 2\n'
+    )
+    before = tree_snapshot(sweep)
+    argv = [
+        "bench",
+        "run",
+        str(toml),
+        "--out",
+        str(sweep),
+        "--dry-run",
+        "--workers",
+        "2",
+        "--order",
+        "seed",
+    ]
+    assert bench_cli.main(argv) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert tree_snapshot(sweep) == before  # no experiment.json, no run directory, no lock file
+    assert out[1:4] == [
+        f"  {HC}/c2/seed0: complete (4 iterations, 12 min)",
+        f"  {HC}/random/seed0: complete (4 iterations, 8 min)",
+        f"  {HC}/c2/seed1: partial, 2 iterations done; about 2 min left",
+    ]
+    assert math.isclose(float(out[-1].split("about ")[1].split(" ")[0]), 0.2)
+    assert bench_cli.main([*argv, "--seed", "7"]) == 2  # a seed outside the sweep
+    assert "seed(s) [7] not in the sweep" in capsys.readouterr().err
