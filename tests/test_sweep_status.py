@@ -64,6 +64,10 @@ def test_a_run_left_at_an_iteration_needs_the_complete_runs_time_from_there(swee
     lines = describe_status(runs, workers=2)
     assert f"  {HC}/c2/seed1: partial, 2 iterations done; about 2 min left" in lines
     assert f"  {ANT}/random/seed1: not started; time unknown" in lines
+    (RunDirectory(run_dir_for(sweep, "", HC, "random", 0)).designs).write_text("{not json\n")
+    damaged = describe_status(sweep_status(exp, sweep))
+    assert f"  {HC}/random/seed0: complete (designs.jsonl unreadable)" in damaged
+    assert f"  {HC}/random/seed1: not started; about 12 min left" in damaged  # c2's pace now
     assert lines[-1] == (
         "8 runs: 2 complete, 1 partial, 5 not started; left: about 0.2 run-hours "
         "(about 0.1 h with 2 workers), and 4 runs whose env has no complete run to time them"

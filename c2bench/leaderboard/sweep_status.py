@@ -125,8 +125,9 @@ def describe_status(
         label, eta = run.spec.label, left[run.spec.label]
         rest = "" if eta is None else f"; about {eta / 60:.0f} min left"
         if run.status == "complete":
+            took = f"{run.done} iterations, {sum(run.iteration_s) / 60:.0f} min"
             lines.append(
-                f"  {label}: complete ({run.done} iterations, {sum(run.iteration_s) / 60:.0f} min)"
+                f"  {label}: complete ({took if run.readable else 'designs.jsonl unreadable'})"
             )
         elif run.status == "partial":
             done = f"{run.done} iterations done" if run.readable else "designs.jsonl unreadable"
