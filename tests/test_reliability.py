@@ -68,6 +68,14 @@ def kill_at_checkpoint(monkeypatch, n):
     monkeypatch.setattr(RunDirectory, "save_checkpoint", save)
 
 
+def killed_run(monkeypatch, out, n, cfg=None):
+    """Start a run in ``out`` that dies at its ``n``-th checkpoint write, then undo the kill."""
+    kill_at_checkpoint(monkeypatch, n)
+    with pytest.raises(SystemExit):
+        run_codesign(cfg or config(), out, progress=False)
+    monkeypatch.undo()
+
+
 def test_a_second_run_on_a_held_directory_is_refused(tmp_path, capsys, reference):
     out = tmp_path / "run"
     first = subprocess.Popen(
@@ -98,10 +106,7 @@ def test_kill_before_the_first_checkpoint_resumes_cleanly(tmp_path, monkeypatch,
 
 def test_a_resume_under_another_torch_thread_count_warns(tmp_path, monkeypatch):
     out = tmp_path / "run"
-    kill_at_checkpoint(monkeypatch, 2)
-    with pytest.raises(SystemExit):
-        run_codesign(config(), out, progress=False)
-    monkeypatch.undo()
+    killed_run(monkeypatch, out, 2)
     assert RunDirectory(out).torch_threads() == 1  # conftest's count
     th.set_num_threads(2)
     with pytest.warns(UserWarning, match="started with 1 torch threads and resumes with 2"):
@@ -125,10 +130,7 @@ def test_resume_with_the_checkpoints_deleted_starts_over(tmp_path, reference):
 def test_a_fresh_run_ignores_a_checkpoint_left_without_a_config(tmp_path, monkeypatch, reference):
     out = tmp_path / "run"
     other = resolve_config("C2HalfCheetah-v0", "c2", "smoke", 2, "cpu", TINY)
-    kill_at_checkpoint(monkeypatch, 4)
-    with pytest.raises(SystemExit):
-        run_codesign(other, out, progress=False)  # another run's partial state
-    monkeypatch.undo()
+    killed_run(monkeypatch, out, 4, other)  # another run's partial state
     (out / "config.json").unlink()
     assert (out / "checkpoints" / "state.pt").exists()
     run_codesign(config(), out, progress=False)
@@ -140,10 +142,7 @@ def test_a_damaged_checkpoint_falls_back_to_the_previous_one(
     tmp_path, monkeypatch, reference, damage
 ):
     out = tmp_path / "run"
-    kill_at_checkpoint(monkeypatch, 5)
-    with pytest.raises(SystemExit):
-        run_codesign(config(), out, progress=False)
-    monkeypatch.undo()
+    killed_run(monkeypatch, out, 5)
     state = out / "checkpoints" / "state.pt"
     data = bytearray(state.read_bytes())
     if damage == "flip_byte":
@@ -165,10 +164,7 @@ def test_a_kill_between_the_renames_of_a_checkpoint_rotation_resumes(
     # Seen in CI under load: a SIGKILL after state.pt had moved to state.prev.pt but before its
     # hash file followed left state.prev.pt with the older hash, and no checkpoint verified.
     out = tmp_path / "run"
-    kill_at_checkpoint(monkeypatch, 5)
-    with pytest.raises(SystemExit):
-        run_codesign(config(), out, progress=False)
-    monkeypatch.undo()
+    killed_run(monkeypatch, out, 5)
     checkpoints = out / "checkpoints"
     os.replace(checkpoints / "state.pt", checkpoints / "state.prev.pt")  # the first rename only
     run_codesign(config(), out, resume=True, progress=False)
@@ -199,10 +195,7 @@ def test_a_kill_inside_the_first_checkpoint_write_starts_over(tmp_path, monkeypa
 
 def test_unusable_checkpoints_and_damaged_tables_stop_with_one_line(tmp_path, monkeypatch, capsys):
     out = tmp_path / "run"
-    kill_at_checkpoint(monkeypatch, 4)
-    with pytest.raises(SystemExit):
-        run_codesign(config(), out, progress=False)
-    monkeypatch.undo()
+    killed_run(monkeypatch, out, 4)
     rundir = RunDirectory(out)
     chunk = sorted(rundir.chunks.glob("*.npz"))[0]
     chunk.unlink()  # a deleted episode chunk: resuming would train on different data
@@ -217,10 +210,7 @@ def test_unusable_checkpoints_and_damaged_tables_stop_with_one_line(tmp_path, mo
 
 def test_a_truncated_design_line_is_refused_on_resume(tmp_path, monkeypatch, capsys):
     out = tmp_path / "run"
-    kill_at_checkpoint(monkeypatch, 6)  # after the first design line
-    with pytest.raises(SystemExit):
-        run_codesign(config(), out, progress=False)
-    monkeypatch.undo()
+    killed_run(monkeypatch, out, 6)  # after the first design line
     designs = out / "designs.jsonl"
     designs.write_text(designs.read_text()[:40] + "\n")
     assert c2_main(cli_args(out, "--resume")) == 2
@@ -320,10 +310,7 @@ def test_sigint_checkpoints_and_prints_how_to_resume(tmp_path, reference):
 
 def test_files_have_normal_permissions_and_stray_temps_are_removed(tmp_path, monkeypatch):
     out = tmp_path / "run"
-    kill_at_checkpoint(monkeypatch, 3)
-    with pytest.raises(SystemExit):
-        run_codesign(config(), out, progress=False)
-    monkeypatch.undo()
+    killed_run(monkeypatch, out, 3)
     stray = out / "checkpoints" / ".state.pt.x1y2.tmp"
     stray.write_bytes(b"half a checkpoint")
     run_codesign(config(), out, resume=True, progress=False)

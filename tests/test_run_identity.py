@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 import torch as th
-from test_reliability import TINY, cli_args, kill_at_checkpoint
+from test_reliability import TINY, cli_args, killed_run
 
 import c2envs  # noqa: F401
 from c2bench import RunDirectory, RunSettings, resolve_config, run_codesign
@@ -293,10 +293,7 @@ def test_a_finished_run_leaves_no_lock(finished):
 
 def test_a_resumed_run_is_byte_identical_but_for_timings(finished, tmp_path, monkeypatch):
     out = tmp_path / "run"
-    kill_at_checkpoint(monkeypatch, 3)  # between the second episode's row and its checkpoint
-    with pytest.raises(SystemExit):
-        run_codesign(config(), out, progress=False)
-    monkeypatch.undo()
+    killed_run(monkeypatch, out, 3, config())  # between the second episode's row and its checkpoint
     # A label is not a setting: resumed under the profile's name, the run keeps its own.
     run_codesign(RunSettings(config(), "smoke"), out, resume=True, progress=False)
     reference = RunDirectory(finished / "hc1")

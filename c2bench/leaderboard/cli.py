@@ -141,10 +141,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             args.out,
             workers=args.workers,
             launcher=args.launcher,
-            groups=args.groups,
-            seeds=args.seeds,
-            methods=args.methods,
-            order=args.order,
+            **_selection(args),
         )
     except RunLockedError as err:
         print(f"c2 bench run: error: {err}", file=sys.stderr)
@@ -168,27 +165,35 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return EXIT_FAILED if failed else 0
 
 
+def _selection(args: argparse.Namespace) -> dict:
+    """The part of the sweep ``--group``, ``--seed``, ``--method`` and ``--order`` select."""
+    return {
+        "groups": args.groups,
+        "seeds": args.seeds,
+        "methods": args.methods,
+        "order": args.order,
+    }
+
+
 def _dry_run(args: argparse.Namespace) -> int:
     from c2bench.leaderboard.experiment import load_experiment
+    from c2bench.leaderboard.runner import select_runs
     from c2bench.leaderboard.sweep_status import describe_status, sweep_status
 
     try:
         experiment = load_experiment(args.experiment)
-        runs = sweep_status(
-            experiment,
-            args.out,
-            groups=args.groups,
-            seeds=args.seeds,
-            methods=args.methods,
-            order=args.order,
-        )
+        selected = select_runs(experiment, args.out, **_selection(args))
     except (OSError, ValueError) as err:
         print(f"c2 bench run: error: {err}", file=sys.stderr)
         return EXIT_INPUT
     print(f"{experiment.name} (dry run: nothing is started)")
+    # Every run is read once; the complete ones of the whole sweep time the selected ones.
+    everything = {run.spec.label: run for run in sweep_status(experiment, args.out)}
+    runs = [everything[spec.label] for spec in selected]
     workers = args.workers or os.cpu_count() or 1
-    everything = sweep_status(experiment, args.out)  # every complete run times the others
-    lines = describe_status(runs, everything, workers if args.launcher == "local" else 1)
+    lines = describe_status(
+        runs, list(everything.values()), workers if args.launcher == "local" else 1
+    )
     print("\n".join(lines))
     return 0
 
