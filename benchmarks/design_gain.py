@@ -25,27 +25,23 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import ttest_ind
 
 from c2bench.leaderboard.reading import RunRecord, read_experiment, read_runs
+from c2bench.leaderboard.stats import format_p, mean_std, welch_pvalue
 
 
 def start_and_gain(run: RunRecord) -> tuple[float, float] | None:
     """Mean start and mean gain over the run's later designs (None: no population episodes)."""
-    starts, gains = [], []
-    for design in run.designs:
-        if design["source"] == "initial":
-            continue
-        warmup = [
-            float(e["return"])
-            for e in run.episodes
-            if e["iteration"] == design["iteration"] and e["collector"] == "population"
-        ]
-        if not warmup:
-            return None
-        starts.append(np.mean(warmup))
-        gains.append(float(design["eval_return"]) - starts[-1])
-    return (float(np.mean(starts)), float(np.mean(gains))) if starts else None
+    warmup: dict[int, list[float]] = defaultdict(list)
+    for e in run.episodes:
+        if e["collector"] == "population":
+            warmup[e["iteration"]].append(float(e["return"]))
+    later = [d for d in run.designs if d["source"] != "initial"]
+    if not later or any(d["iteration"] not in warmup for d in later):
+        return None
+    starts = np.array([np.mean(warmup[d["iteration"]]) for d in later])
+    gains = np.array([float(d["eval_return"]) for d in later]) - starts
+    return float(starts.mean()), float(gains.mean())
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -71,18 +67,19 @@ def main(argv: list[str] | None = None) -> None:
                 f"| {_spread(start + gain)} |"
             )
         for a, b in itertools.combinations(methods, 2):
-            if min(len(methods[a]), len(methods[b])) > 1:
-                p_start, p_gain = (
-                    ttest_ind(x, y, equal_var=False).pvalue
-                    for x, y in zip(np.asarray(methods[a]).T, np.asarray(methods[b]).T, strict=True)
-                )
-                print(f"{a} vs {b}: start p = {p_start:.3g}, gain p = {p_gain:.3g}")
+            (start_a, gain_a), (start_b, gain_b) = (
+                np.asarray(methods[a]).T,
+                np.asarray(methods[b]).T,
+            )
+            print(
+                f"{a} vs {b}: start p = {format_p(welch_pvalue(start_a, start_b))}, "
+                f"gain p = {format_p(welch_pvalue(gain_a, gain_b))}"
+            )
 
 
 def _spread(values: np.ndarray) -> str:
-    return (
-        f"{values.mean():.0f} ± {values.std(ddof=1):.0f}" if len(values) > 1 else f"{values[0]:.0f}"
-    )
+    mean, std = mean_std(values)
+    return f"{mean:.0f}" if std is None else f"{mean:.0f} ± {std:.0f}"
 
 
 if __name__ == "__main__":
