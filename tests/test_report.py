@@ -988,8 +988,6 @@ def test_a_pair_the_paper_found_no_difference_in_claims_no_order(tmp_path: Path)
 def test_a_pair_with_one_seed_a_side_gets_no_verdict():
     # Welch's p needs two seeds a side; "no difference, as in the paper" would claim a result.
     one = PairCheck("coadapt_sp", "coadapt_tp", 3530.4, 3926.8, 1, 1, None, paper_p=0.1968)
-    assert pair_verdict(one) == (
-        "not tested yet (coadapt_tp > coadapt_sp on 1 and 1 seeds; p = n/a)"
-    )
+    assert pair_verdict(one) == "not tested yet (coadapt_tp > coadapt_sp on the means; p = n/a)"
     two = dataclasses.replace(one, n_a=2, n_b=2, p=0.4)
     assert pair_verdict(two) == "no significant difference, as in the paper (p = 0.4000)"

@@ -114,7 +114,7 @@ def pair_verdict(c: PairCheck) -> str:
     p = format_p(c.p)
     if c.p is None:  # Welch's test needs two seeds a side: no verdict either way yet
         order = f"{c.a} > {c.b}" if c.same_order else f"{c.b} > {c.a}"
-        return f"not tested yet ({order} on {c.n_a} and {c.n_b} seeds; p = n/a)"
+        return f"not tested yet ({order} on the means; p = n/a)"
     if c.paper_differs is False:  # the paper's own test found no difference
         if c.significant:
             high, low = (c.a, c.b) if c.same_order else (c.b, c.a)
@@ -356,6 +356,10 @@ def _budget_table(table: Table) -> list[str]:
     return _table(header, rows)
 
 
+def _seed_count(n: int) -> str:
+    return "1 seed" if n == 1 else f"{n} seeds"
+
+
 def _number(value: float | None, digits: int = 3) -> str:
     return "–" if value is None else f"{value:.{digits}f}"
 
@@ -420,7 +424,7 @@ def _probe_section(table: Table) -> list[str]:
     lines += ["", *_drop_empty(summary, rows, "probe s / iteration"), ""]
     if table.probe_comparisons:
         tests = "; ".join(
-            f"{c.a} ({c.mean_a:.2f}, {c.n_a} seeds) vs {c.b} ({c.mean_b:.2f}, {c.n_b} seeds): "
+            f"{c.a} ({c.mean_a:.2f}, {_seed_count(c.n_a)}) vs {c.b} ({c.mean_b:.2f}, {_seed_count(c.n_b)}): "
             f"p = {format_p(c.p)}"
             for c in table.probe_comparisons
         )
@@ -522,8 +526,8 @@ def _paper_section(table: Table) -> list[str]:
         else:
             text += (
                 "; ".join(
-                    f"ours on the later iterations {c.a} {c.mean_a:.2f} ({c.n_a} seeds) vs "
-                    f"{c.b} {c.mean_b:.2f} ({c.n_b} seeds): {pair_verdict(c)}"
+                    f"ours on the later iterations {c.a} {c.mean_a:.2f} ({_seed_count(c.n_a)}) vs "
+                    f"{c.b} {c.mean_b:.2f} ({_seed_count(c.n_b)}): {pair_verdict(c)}"
                     for c in ours
                 )
                 + "."
