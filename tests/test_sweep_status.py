@@ -118,3 +118,11 @@ def test_dry_run_starts_nothing_and_writes_nothing(sweep: Path, tmp_path: Path, 
     assert math.isclose(float(out[-1].split("about ")[1].split(" ")[0]), 0.2)
     assert bench_cli.main([*argv, "--seed", "7"]) == 2  # a seed outside the sweep
     assert "seed(s) [7] not in the sweep" in capsys.readouterr().err
+
+
+def test_one_finished_iteration_is_singular(sweep: Path):
+    write_run(sweep, HC, "random", 1, [100], complete=False)
+    lines = describe_status(sweep_status(parse_experiment(EXPERIMENT, check_names=False), sweep))
+    assert (
+        f"  {HC}/random/seed1: partial, 1 iteration done; about 5 min left" in lines
+    )  # 200 + 40 + 40 s

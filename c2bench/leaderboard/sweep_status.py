@@ -130,7 +130,11 @@ def describe_status(
                 f"  {label}: complete ({took if run.readable else 'designs.jsonl unreadable'})"
             )
         elif run.status == "partial":
-            done = f"{run.done} iterations done" if run.readable else "designs.jsonl unreadable"
+            done = (
+                f"{run.done} iteration{'' if run.done == 1 else 's'} done"
+                if run.readable
+                else "designs.jsonl unreadable"
+            )
             lines.append(f"  {label}: partial, {done}{rest or '; time left unknown'}")
         else:
             lines.append(f"  {label}: not started{rest or '; time unknown'}")
