@@ -66,31 +66,36 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     runs, _ = read_runs(args.root, read_experiment(args.root)[0])
     for designs in DESIGN_SETS:
-        tables: dict[tuple[str, str], dict[str, list[tuple[float, float]]]] = defaultdict(
-            lambda: defaultdict(list)
-        )
-        for run in runs:
-            if run.complete and (split := start_and_gain(run, designs)) is not None:
-                tables[(run.group, run.env_id)][run.method].append(split)
-        for (group, env_id), methods in sorted(tables.items()):
-            print(f"\n{group or '(no group)'} / {env_id}: {designs} designs")
-            print(f"| method | seeds | start | gain | eval return ({designs}) |")
-            print("|---|---|---|---|---|")
-            for method, splits in methods.items():
-                start, gain = np.asarray(splits).T
-                print(
-                    f"| {method} | {len(splits)} | {_spread(start)} | {_spread(gain)} "
-                    f"| {_spread(start + gain)} |"
-                )
-            for a, b in itertools.combinations(methods, 2):
-                (start_a, gain_a), (start_b, gain_b) = (
-                    np.asarray(methods[a]).T,
-                    np.asarray(methods[b]).T,
-                )
-                print(
-                    f"{a} vs {b}: start p = {format_p(welch_pvalue(start_a, start_b))}, "
-                    f"gain p = {format_p(welch_pvalue(gain_a, gain_b))}"
-                )
+        print_tables(runs, designs)
+
+
+def print_tables(runs: list[RunRecord], designs: str) -> None:
+    """One table per (group, env) of start, gain and their sum over one set of designs."""
+    tables: dict[tuple[str, str], dict[str, list[tuple[float, float]]]] = defaultdict(
+        lambda: defaultdict(list)
+    )
+    for run in runs:
+        if run.complete and (split := start_and_gain(run, designs)) is not None:
+            tables[(run.group, run.env_id)][run.method].append(split)
+    for (group, env_id), methods in sorted(tables.items()):
+        print(f"\n{group or '(no group)'} / {env_id}: {designs} designs")
+        print(f"| method | seeds | start | gain | eval return ({designs}) |")
+        print("|---|---|---|---|---|")
+        for method, splits in methods.items():
+            start, gain = np.asarray(splits).T
+            print(
+                f"| {method} | {len(splits)} | {_spread(start)} | {_spread(gain)} "
+                f"| {_spread(start + gain)} |"
+            )
+        for a, b in itertools.combinations(methods, 2):
+            (start_a, gain_a), (start_b, gain_b) = (
+                np.asarray(methods[a]).T,
+                np.asarray(methods[b]).T,
+            )
+            print(
+                f"{a} vs {b}: start p = {format_p(welch_pvalue(start_a, start_b))}, "
+                f"gain p = {format_p(welch_pvalue(gain_a, gain_b))}"
+            )
 
 
 def _spread(values: np.ndarray) -> str:

@@ -41,7 +41,7 @@ from c2bench.leaderboard.paper_table import (
     PAPER_TABLE,
     paper_ordering,
 )
-from c2bench.leaderboard.stats import format_p
+from c2bench.leaderboard.stats import count, format_p
 
 STATISTICS_NOTE = (
     "Design iterations are 0-based, as in `designs.jsonl`; the paper's `#k` is our iteration "
@@ -356,10 +356,6 @@ def _budget_table(table: Table) -> list[str]:
     return _table(header, rows)
 
 
-def _seed_count(n: int) -> str:
-    return "1 seed" if n == 1 else f"{n} seeds"
-
-
 def _number(value: float | None, digits: int = 3) -> str:
     return "–" if value is None else f"{value:.{digits}f}"
 
@@ -424,8 +420,8 @@ def _probe_section(table: Table) -> list[str]:
     lines += ["", *_drop_empty(summary, rows, "probe s / iteration"), ""]
     if table.probe_comparisons:
         tests = "; ".join(
-            f"{c.a} ({c.mean_a:.2f}, {_seed_count(c.n_a)}) vs {c.b} ({c.mean_b:.2f}, {_seed_count(c.n_b)}): "
-            f"p = {format_p(c.p)}"
+            f"{c.a} ({c.mean_a:.2f}, {count(c.n_a, 'seed')}) vs "
+            f"{c.b} ({c.mean_b:.2f}, {count(c.n_b, 'seed')}): p = {format_p(c.p)}"
             for c in table.probe_comparisons
         )
         lines += [f"Welch's t-test on the per-seed mean Spearman: {tests}.", ""]
@@ -526,8 +522,8 @@ def _paper_section(table: Table) -> list[str]:
         else:
             text += (
                 "; ".join(
-                    f"ours on the later iterations {c.a} {c.mean_a:.2f} ({_seed_count(c.n_a)}) vs "
-                    f"{c.b} {c.mean_b:.2f} ({_seed_count(c.n_b)}): {pair_verdict(c)}"
+                    f"ours on the later iterations {c.a} {c.mean_a:.2f} ({count(c.n_a, 'seed')}) vs "
+                    f"{c.b} {c.mean_b:.2f} ({count(c.n_b, 'seed')}): {pair_verdict(c)}"
                     for c in ours
                 )
                 + "."

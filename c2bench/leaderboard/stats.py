@@ -64,6 +64,11 @@ def format_p(p: float | None) -> str:
     return f"{p:.4f}" if p >= 1e-3 else f"{p:.3e}"
 
 
+def count(n: int, noun: str) -> str:
+    """``n`` and ``noun`` for the report's text: "1 seed", "5 seeds"."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def iqm(values: ArrayLike, axis: int | None = None) -> np.ndarray | float:
     """Interquartile mean (rliable's): the 25 %-trimmed mean, over all values or along ``axis``."""
     return stats.trim_mean(np.asarray(values, dtype=float), 0.25, axis=axis)

@@ -24,6 +24,7 @@ import numpy as np
 
 from c2bench.leaderboard.experiment import Experiment, RunSpec
 from c2bench.leaderboard.runner import RunStatus, run_status, select_runs
+from c2bench.leaderboard.stats import count
 from c2bench.rundir import RunDataError, RunDirectory
 
 
@@ -131,7 +132,7 @@ def describe_status(
             )
         elif run.status == "partial":
             done = (
-                f"{run.done} iteration{'' if run.done == 1 else 's'} done"
+                f"{count(run.done, 'iteration')} done"
                 if run.readable
                 else "designs.jsonl unreadable"
             )
