@@ -17,7 +17,14 @@ from gymnasium import spaces
 
 import c2envs  # noqa: F401
 from c2algos import TD3BC
-from c2algos.codesign import METHODS, MethodSpec, QSurrogate, get_method, register_method
+from c2algos.codesign import (
+    METHODS,
+    ConcurrentTrainer,
+    MethodSpec,
+    QSurrogate,
+    get_method,
+    register_method,
+)
 from c2bench import CoDesignRun, RunDirectory, RunSettings, run_codesign
 from c2bench.cli import main as c2_main
 from c2envs import MorphologyMixin
@@ -124,9 +131,26 @@ def test_ablations_run_end_to_end(tmp_path, method):
     config = tiny_config(method=method, design_iterations=2)
     designs, _ = check_run_directory_after(tmp_path, config)
     assert designs[1]["source"] == "optimized"
-    betas = {row["beta"] for row in RunDirectory(tmp_path / "run").read_episodes()}
+    episodes = RunDirectory(tmp_path / "run").read_episodes()
+    # One log row per individual episode of every design: a fresh individual per design
+    # (no copy) continues the run's log instead of truncating it.
+    updates = (tmp_path / "run" / "logs" / "session-0" / "individual" / "progress.csv").read_text()
+    trained = sum(row["collector"] == "individual" for row in episodes)
+    assert len(updates.splitlines()) - 1 == trained
+    betas = {row["beta"] for row in episodes}
     if method == "c2_fixed_bc":
         assert betas == {0.4}  # the "Fixed Term" ablation never moves beta
+
+
+def test_closing_the_trainer_closes_its_log_files(tmp_path):
+    config = tiny_config()
+    env = gym.make(config.env_id, max_episode_steps=config.episode_length)
+    trainer = ConcurrentTrainer(env, get_method("c2"), config, log_dir=tmp_path)
+    models = (trainer.individual, trainer.population)
+    files = [f.file for m in models for f in m.logger.output_formats if hasattr(f, "file")]
+    assert len(files) == 2 and not any(f.closed for f in files)  # the two progress.csv
+    trainer.close()
+    assert all(f.closed for f in files)
 
 
 def test_same_seed_same_designs_and_resume_after_kill(tmp_path):

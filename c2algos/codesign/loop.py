@@ -431,6 +431,7 @@ class CoDesign:
         }
 
     def close(self) -> None:
+        self.trainer.close()
         self.env.close()
         if self.probe is not None:
             self.probe.close()

@@ -115,7 +115,9 @@ class ConcurrentTrainer:
         log_dir: Path | None = None,
     ) -> None:
         self.env, self.method, self.config, self.device = env, method, config, device
-        self.log_dir = log_dir
+        # One log for every individual of the run: a fresh individual per design (no copy)
+        # continues it instead of reopening, and so truncating, its progress.csv.
+        self.individual_logger = make_logger(log_dir and log_dir / "individual")
         obs_dim = env.observation_space.shape[0]
         self.morph_slice = slice(obs_dim - len(env.unwrapped.morph_names), obs_dim)
         self.d_pop = GrowingReplayBuffer(
@@ -141,8 +143,14 @@ class ConcurrentTrainer:
         model = LEARNERS[self.method.individual](self.env, self.config, self.device)
         mix = self.config.ind_pop_mix if self.d_ind is not self.d_pop else 0.0
         model.replay_buffer = MixedSampler(self.d_ind, self.d_pop, mix) if mix > 0 else self.d_ind
-        model.set_logger(make_logger(self.log_dir and self.log_dir / "individual"))
+        model.set_logger(self.individual_logger)
         return model
+
+    def close(self) -> None:
+        """Closes the files of the SB3 loggers (progress.csv, TensorBoard events)."""
+        self.individual_logger.close()
+        if self.population is not None:
+            self.population.logger.close()
 
     @property
     def surrogate_model(self) -> BaseAlgorithm:
