@@ -3,7 +3,7 @@
 A refactor or a speed-up must not change what a run computes. This script runs one tiny
 ``c2 run`` of every registered method (C2HalfCheetah-v0, seed 0, the smoke profile cut to a
 few hundred steps, with the surrogate probe on) plus ``c2`` on C2Ant-v0 and C2Quadruped-v0,
-and compares what each writes (``designs.jsonl``, ``episodes.csv``, ``probe.jsonl``; timings
+and compares what each writes (the design, episode and probe tables of the run directory; timings
 aside) with a committed reference::
 
     python benchmarks/record_parity.py --write   # make the reference (before a change)
@@ -26,8 +26,12 @@ import sys
 import tempfile
 from pathlib import Path
 
+from c2bench.rundir import RunDirectory
+
 REFERENCE_ROOT = Path(__file__).parent / "results" / "record_parity"
-RECORD_FILES = ("designs.jsonl", "episodes.csv", "probe.jsonl")
+_LAYOUT = RunDirectory(".")
+# The tables a run writes (their names are the run directory's).
+RECORD_FILES = tuple(p.name for p in (_LAYOUT.designs, _LAYOUT.episodes, _LAYOUT.probe))
 # What a design or probe row records of time: it differs between two runs of the same code.
 TIMING_KEYS = ("timing_s", "wall_time_s", "seconds")
 OVERRIDES = {
@@ -81,7 +85,7 @@ def cpu_description() -> str:
 
 def normalised(name: str, text: str) -> str:
     """A record file's text without what differs between two runs of the same code."""
-    if name == "episodes.csv":
+    if name == _LAYOUT.episodes.name:
         return text
     rows = [json.loads(line) for line in text.splitlines()]
     for row in rows:

@@ -40,9 +40,8 @@ def test_records_match_the_reference(env_id, method, tmp_path):
 
 
 def test_timings_are_the_only_thing_normalised_away():
+    designs, episodes, _ = record_parity.RECORD_FILES
     line = '{"iteration": 0, "eval_return": 1.5, "timing_s": {"a": 1}, "wall_time_s": 2}\n'
-    assert record_parity.normalised("designs.jsonl", line) == (
-        '{"eval_return": 1.5, "iteration": 0}\n'
-    )
+    assert record_parity.normalised(designs, line) == '{"eval_return": 1.5, "iteration": 0}\n'
     csv = "iteration,episode,return\n0,0,1.25\n"
-    assert record_parity.normalised("episodes.csv", csv) == csv
+    assert record_parity.normalised(episodes, csv) == csv
