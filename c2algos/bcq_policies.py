@@ -167,6 +167,11 @@ class BCQPolicy(BasePolicy):
         optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
         optimizer_kwargs: dict[str, Any] | None = None,
     ):
+        if not isinstance(observation_space, spaces.Box):
+            # Continuous BCQ: states are vectors (Fujimoto's algorithm, this policy's MLPs).
+            raise ValueError(
+                f"observation_space must be a Box for BCQ's MlpPolicy, got {observation_space}"
+            )
         super().__init__(
             observation_space,
             action_space,

@@ -43,6 +43,9 @@ DATASET_KEYS = ("observations", "next_observations", "actions", "rewards", "done
 
 SelfOffline = TypeVar("SelfOffline", bound="OfflineMixin")
 
+# Rows checked at a time for non-finite values (bounds the check's temporary memory).
+_CHECK_ROWS = 1 << 16
+
 
 def transitions_from_episodes(episodes: Iterable[Any]) -> dict[str, np.ndarray]:
     """A dict of :data:`DATASET_KEYS` arrays from Minari-style episodes.
@@ -83,8 +86,11 @@ def replay_buffer_from_dataset(
         device: device of the sampled tensors.
 
     Raises:
-        ValueError: when a key is missing or the arrays are empty or of different lengths.
+        ValueError: when a key is missing, the arrays are empty, of different lengths or hold a
+            NaN or an infinity, or ``action_space`` is not a ``Box`` with finite bounds (nothing
+            to scale the actions between).
     """
+    _check_action_space(action_space)
     missing = [key for key in DATASET_KEYS if key not in data]
     if missing:
         raise ValueError(f"dataset lacks the keys {missing}; it needs {list(DATASET_KEYS)}")
@@ -98,6 +104,12 @@ def replay_buffer_from_dataset(
     observations = np.asarray(data["observations"]).reshape(n, *obs_shape)
     next_observations = np.asarray(data["next_observations"]).reshape(n, *obs_shape)
     actions = np.asarray(data["actions"], dtype=np.float64).reshape(n, action_dim)
+    rewards = np.asarray(data["rewards"]).reshape(n)
+    dones = np.asarray(data["dones"]).reshape(n)
+    for key, array in zip(
+        DATASET_KEYS, (observations, next_observations, actions, rewards, dones), strict=True
+    ):
+        _check_finite(f"dataset {key!r}", array, n)
     low, high = action_space.low, action_space.high
     scaled_actions = np.clip(2.0 * (actions - low) / (high - low) - 1.0, -1.0, 1.0)
 
@@ -113,10 +125,45 @@ def replay_buffer_from_dataset(
     buffer.observations[:, 0] = observations
     buffer.next_observations[:, 0] = next_observations
     buffer.actions[:, 0] = scaled_actions
-    buffer.rewards[:, 0] = np.asarray(data["rewards"]).reshape(n)
-    buffer.dones[:, 0] = np.asarray(data["dones"]).reshape(n)
+    buffer.rewards[:, 0] = rewards
+    buffer.dones[:, 0] = dones
     buffer.full, buffer.pos = True, 0
     return buffer
+
+
+def _check_action_space(action_space: Any) -> None:
+    """Refuse anything but a ``Box`` with finite bounds: SB3 scales actions to ``[-1, 1]``
+    between them, and an infinite bound makes every scaled action NaN."""
+    if not isinstance(action_space, spaces.Box) or not np.all(
+        np.isfinite([action_space.low, action_space.high])
+    ):
+        raise ValueError(f"action_space must be a Box with finite bounds, got {action_space}")
+
+
+def _check_finite(what: str, array: np.ndarray, rows: int) -> None:
+    """Raise ``ValueError`` naming ``what`` and its first row with a NaN or an infinity.
+
+    Args:
+        what: the array's name in the message (``"dataset 'rewards'"``).
+        array: rows along the first axis.
+        rows: how many leading rows to check.
+    """
+    bad_rows = 0
+    first = None
+    for start in range(0, rows, _CHECK_ROWS):
+        block = np.asarray(array[start : min(rows, start + _CHECK_ROWS)], dtype=np.float64)
+        bad = ~np.isfinite(block).reshape(len(block), -1).all(axis=1)
+        if bad.any():
+            bad_rows += int(bad.sum())
+            if first is None:
+                first = start + int(np.flatnonzero(bad)[0])
+    if first is not None:
+        value = np.asarray(array[first], dtype=np.float64).ravel()
+        shown = value[~np.isfinite(value)][0]
+        raise ValueError(
+            f"{what} holds NaN or infinite values in {bad_rows} of {rows} rows (first: row "
+            f"{first}, {shown}); every value must be finite"
+        )
 
 
 class OfflineMixin:
@@ -175,10 +222,7 @@ class OfflineMixin:
             if setup_model:
                 raise ValueError("without an env, pass both observation_space and action_space")
             return
-        if not isinstance(action_space, spaces.Box) or not np.all(
-            np.isfinite([action_space.low, action_space.high])
-        ):
-            raise ValueError(f"action_space must be a Box with finite bounds, got {action_space}")
+        _check_action_space(action_space)
         self.observation_space, self.action_space, self.n_envs = observation_space, action_space, 1
 
     @property
@@ -203,6 +247,18 @@ class OfflineMixin:
                 f"actions, the model expects {self.observation_space.shape} and "
                 f"{get_action_dim(self.action_space)}-d"
             )
+        # What train() samples: the filled rows (a NaN there makes every weight NaN).
+        rows = data.size()
+        stored = {
+            "observations": data.observations,
+            "next_observations": data.next_observations,  # None: optimize_memory_usage
+            "actions": data.actions,
+            "rewards": data.rewards,
+            "dones": data.dones,
+        }
+        for key, array in stored.items():
+            if array is not None:
+                _check_finite(f"replay buffer's {key!r}", array, rows)
         return data
 
     def learn(
@@ -241,6 +297,11 @@ class OfflineMixin:
             progress_bar: show a tqdm progress bar over the gradient steps.
             chunk_size: gradient steps per ``train`` call; the logger dumps, the callbacks run
                 and the progress bar moves once per chunk.
+
+        Raises:
+            ValueError: a bad dataset (see :func:`replay_buffer_from_dataset`; a
+                ``ReplayBuffer`` whose filled rows hold a NaN or an infinity too), before any
+                gradient step: the model is unchanged.
         """
         if gradient_steps < 0 or chunk_size < 1:
             raise ValueError(

@@ -151,3 +151,25 @@ def test_save_load_round_trip(tmp_path):
     th.manual_seed(0)
     np.testing.assert_array_equal(loaded.predict(obs)[0], expected)
     loaded.learn_offline(random_data(), gradient_steps=5, batch_size=32)  # optimisers restored
+
+
+@pytest.mark.parametrize(
+    "space", [gym.spaces.Discrete(3), gym.spaces.Dict({"x": OBS_SPACE})], ids=["Discrete", "Dict"]
+)
+def test_an_observation_space_that_is_no_box_is_refused(space):
+    with pytest.raises(ValueError, match=r"observation_space must be a Box .*got (Discrete|Dict)"):
+        BCQ.from_spaces(space, ACTION_SPACE, **SMALL)
+
+
+def test_a_dataset_with_nan_rewards_is_refused_and_the_model_stays_usable():
+    model = make_model()
+    before = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    data = random_data()
+    data["rewards"][[5, 9]] = [np.nan, np.inf]
+    with pytest.raises(ValueError, match=r"dataset 'rewards' holds NaN .* 2 of 400 rows .*row 5"):
+        model.learn_offline(data, gradient_steps=5)
+    assert model.n_updates == 0
+    assert all(th.equal(before[k], v) for k, v in model.policy.state_dict().items())
+    model.learn_offline(random_data(), gradient_steps=5)  # the model is still usable
+    weights = th.cat([p.flatten() for p in model.policy.parameters()])
+    assert model.n_updates == 5 and th.isfinite(weights).all()

@@ -1,5 +1,7 @@
 """Offline machinery: dataset conversion, sampling in place, Pendulum from a scripted dataset, copy_weights."""
 
+import warnings
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -236,4 +238,73 @@ def test_copy_weights_rejects_other_architectures():
                 "Pendulum-v1",
                 policy_kwargs=dict(net_arch=[32, 32], activation_fn=th.nn.Tanh),
             ),
+        )
+
+
+def small_dataset(n=64, seed=0):
+    rng = np.random.default_rng(seed)
+    return dict(
+        observations=rng.uniform(-1, 1, (n, 3)).astype(np.float32),
+        actions=rng.uniform(-2, 2, (n, 1)),
+        rewards=rng.normal(size=n),
+        next_observations=rng.uniform(-1, 1, (n, 3)).astype(np.float32),
+        dones=np.zeros(n),
+    )
+
+
+@pytest.mark.parametrize("key", ["rewards", "observations", "next_observations", "actions"])
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_learn_offline_refuses_a_dataset_with_nan_or_inf_and_leaves_the_model_as_it_was(key, bad):
+    model = TD3BC.from_spaces(
+        PENDULUM.observation_space, PENDULUM.action_space, policy_kwargs=dict(net_arch=[16])
+    )
+    weights = {k: v.clone() for k, v in model.policy.state_dict().items()}
+    data = small_dataset()
+    data[key] = np.array(data[key], dtype=np.float64)
+    data[key][7] = bad
+    with pytest.raises(
+        ValueError,
+        match=rf"dataset '{key}' holds NaN or infinite values in 1 of "
+        rf"64 rows \(first: row 7, {bad}\); every value must be finite",
+    ):
+        model.learn_offline(data, gradient_steps=3, batch_size=8)
+    # Refused before any gradient step: the weights and the counters are untouched, and the
+    # model trains on a good dataset afterwards.
+    assert model.n_updates == 0 and model.num_timesteps == 0
+    assert all(th.equal(weights[k], v) for k, v in model.policy.state_dict().items())
+    model.learn_offline(small_dataset(), gradient_steps=3, batch_size=8)
+    assert model.n_updates == 3
+    assert all(th.isfinite(v).all() for v in model.policy.state_dict().values())
+
+
+def test_learn_offline_refuses_a_replay_buffer_with_nan_in_its_filled_rows():
+    model = TD3BC.from_spaces(
+        PENDULUM.observation_space, PENDULUM.action_space, policy_kwargs=dict(net_arch=[16])
+    )
+    buffer = replay_buffer_from_dataset(
+        small_dataset(), PENDULUM.observation_space, PENDULUM.action_space
+    )
+    buffer.rewards[10, 0] = np.nan
+    with pytest.raises(ValueError, match=r"replay buffer's 'rewards' holds NaN .*row 10"):
+        model.learn_offline(buffer, gradient_steps=2, batch_size=8)
+    assert model.n_updates == 0
+    # Rows beyond the filled part are never sampled, so they are not looked at.
+    buffer.rewards[10, 0] = 0.0
+    buffer.full, buffer.pos = False, 40
+    buffer.rewards[50, 0] = np.nan
+    model.learn_offline(buffer, gradient_steps=2, batch_size=8)
+    assert model.n_updates == 2
+
+
+def test_a_dataset_for_an_unbounded_action_space_is_refused():
+    unbounded = gym.spaces.Box(-np.inf, np.inf, (1,), np.float32)
+    half = gym.spaces.Box(np.float32(-1.0), np.float32(np.inf), (1,), np.float32)
+    for space in (unbounded, half):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # refused, not a NumPy warning and NaN actions
+            with pytest.raises(ValueError, match=r"action_space must be a Box with finite bounds"):
+                replay_buffer_from_dataset(small_dataset(), PENDULUM.observation_space, space)
+    with pytest.raises(ValueError, match=r"action_space must be a Box with finite bounds"):
+        replay_buffer_from_dataset(
+            small_dataset(), PENDULUM.observation_space, gym.spaces.Discrete(3)
         )
