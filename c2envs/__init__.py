@@ -4,7 +4,9 @@ Importing the package registers the MuJoCo envs ``C2HalfCheetah-v0``, ``C2Ant-v0
 ``C2Hopper-v0``, ``C2Walker2d-v0``, ``C2Swimmer-v0``, ``C2Humanoid-v0`` and the PyBullet
 ``C2Quadruped-v0``. ``gymnasium.make("c2envs:C2Ant-v0")`` imports it by itself. Without a
 display and without ``MUJOCO_GL``, importing it sets ``MUJOCO_GL`` to ``egl`` (or ``osmesa``)
-so that ``render_mode="rgb_array"`` works headless (see :mod:`c2envs.rendering`).
+so that ``render_mode="rgb_array"`` works headless (see :mod:`c2envs.rendering`), and, unless
+a warning handler is set, routes MuJoCo's warnings to the ``c2envs.mujoco`` logger instead of
+``MUJOCO_LOG.TXT`` in the working folder (see :mod:`c2envs.mujoco_log`).
 
 A robot of your own: state its design space as a spec (a dict or TOML, see
 :mod:`c2envs.morph_spec`) and call :func:`make_morph_env` or :func:`register_morph_env`.
@@ -15,12 +17,15 @@ from gymnasium.envs.registration import register, registry
 from c2envs.morph_env import DESIGN_WRAPPERS, make_morph_env, register_morph_env
 from c2envs.morph_spec import MorphSpec, MorphSpecError, load_morph_spec
 from c2envs.morphology import MorphologyMixin, MorphWrapper
+from c2envs.mujoco_log import route_mujoco_warnings
 from c2envs.rendering import set_default_gl_backend
 from c2envs.vector import design_env_fns, set_morphs
 
 # Gymnasium reads MUJOCO_GL when an env first renders: EGL or OSMesa when it is unset and
 # there is no display.
 set_default_gl_backend()
+# MuJoCo's warnings to the c2envs.mujoco logger, not to MUJOCO_LOG.TXT in the working folder.
+route_mujoco_warnings()
 
 __all__ = [
     "ENV_IDS",

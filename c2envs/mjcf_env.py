@@ -12,6 +12,8 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.spaces import Box
 from numpy.typing import NDArray
 
+from c2envs.arguments import check_v5_arguments
+
 _FREE = mujoco.mjtJoint.mjJNT_FREE
 _SLIDE = mujoco.mjtJoint.mjJNT_SLIDE
 
@@ -88,6 +90,16 @@ class MJCFEnv(MujocoEnv, utils.EzPickle):
         exclude_current_positions_from_observation: bool = True,
         **kwargs: Any,
     ) -> None:
+        check_v5_arguments(
+            {
+                **kwargs,
+                "frame_skip": frame_skip,
+                "forward_reward_weight": forward_reward_weight,
+                "ctrl_cost_weight": ctrl_cost_weight,
+                "healthy_reward": healthy_reward,
+                "reset_noise_scale": reset_noise_scale,
+            }
+        )
         utils.EzPickle.__init__(
             self,
             xml_file,

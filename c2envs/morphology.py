@@ -45,8 +45,9 @@ Gymnasium or SB3 class.
 
 **Reset options and TimeLimit.** ``gymnasium.make`` puts ``TimeLimit`` around the env, and
 ``TimeLimit.reset`` zeroes its step counter before it calls the env. The registered ids add
-:class:`MorphOptionsChecker` outermost, which refuses a bad ``options["morph"]`` before any
-wrapper beneath it resets, so the episode in progress continues with its step count.
+:class:`MorphOptionsChecker` outermost, which refuses a bad ``options["morph"]`` (and
+``options`` that are not a dict, with a ``TypeError``) before any wrapper beneath it resets, so
+the episode in progress continues with its step count.
 
 Concrete envs call :meth:`MorphologyMixin._init_morphology` in their constructor, implement
 :meth:`MorphologyMixin._apply_morph` (rebuild the simulation for ``self._morph``, the design
@@ -215,6 +216,7 @@ class MorphologyMixin:
     def _morph_from_reset_options(self, options: dict[str, Any] | None) -> None:
         """Call first in ``reset``: set ``options["morph"]`` if given (validated before
         anything changes), then build the current design if it is not built yet."""
+        check_reset_options(options)
         if options and options.get("morph") is not None:
             self.set_morph(options["morph"])
         self._build_pending_morph()
@@ -291,6 +293,15 @@ class MorphologyMixin:
             f"morphology parameter {self.morph_names[i]!r} = {_short_repr(value)} is not a "
             f"real number (got {kind}); allowed range is "
             f"[{self.morph_space.low[i]}, {self.morph_space.high[i]}]"
+        )
+
+
+def check_reset_options(options: Any) -> None:
+    """Refuse reset ``options`` that are not a mapping (``None`` is none), in one line."""
+    if options is not None and not isinstance(options, Mapping):
+        raise TypeError(
+            f"reset options = {_short_repr(options)} must be a dict such as "
+            f"{{'morph': design}} or None, got {type(options).__name__}"
         )
 
 
@@ -378,6 +389,7 @@ class MorphWrapper(gymnasium.Wrapper, RecordConstructorArgs):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         _refuse_unread_designs(self)
+        check_reset_options(options)
         if options and options.get("morph") is not None:
             self.env.unwrapped.validate_morph(options["morph"])
         return self.env.reset(seed=seed, options=options)

@@ -43,6 +43,7 @@ from gymnasium.spaces import Box
 from numpy.typing import NDArray
 
 from c2envs._gymnasium import ezpickle_args
+from c2envs.arguments import check_v5_arguments
 from c2envs.morph_spec import Bound, MorphSpec
 from c2envs.morphology import MorphLike, MorphologyMixin
 from c2envs.physics import step_problem
@@ -187,6 +188,7 @@ class MujocoMorphologyMixin(MorphologyMixin):
             raise ValueError(f"mass_model={mass_model!r}; allowed values are {list(MASS_MODELS)}")
         self.mass_model = mass_model
         check_render_mode(kwargs.get("render_mode"))  # GLFW would abort the process
+        check_v5_arguments(kwargs)  # a frame skip of 0, a NaN noise scale: before any build
         super().__init__(**kwargs)  # the v5 env; compiles the design (_initialize_simulation)
         self._finish_morphology(kwargs, morph=morph, clip_morph=clip_morph, mass_model=mass_model)
 

@@ -17,6 +17,7 @@ import numpy as np
 from gymnasium import spaces, utils
 
 from c2envs._gymnasium import ezpickle_state_args
+from c2envs.arguments import check_frame_skip, check_numbers, check_positive_finite, check_scale
 from c2envs.cpg import CPG
 from c2envs.morphology import MorphLike, MorphologyMixin
 from c2envs.physics import step_problem
@@ -382,9 +383,15 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         camera_pitch: float = -25.0,
     ) -> None:
         # Pickling and deepcopy rebuild the env from these (see __getstate__).
-        utils.EzPickle.__init__(self, **{k: v for k, v in locals().items() if k != "self"})
+        arguments = {k: v for k, v in locals().items() if k != "self"}
+        utils.EzPickle.__init__(self, **arguments)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        # Before anything is built: a frame skip of 0 divides by zero, -1 never advances.
+        check_frame_skip(frame_skip)
+        check_positive_finite(physics_dt, "physics_dt")
+        check_scale(reset_noise_scale)
+        check_numbers(arguments, finite=False)
         missing = {*MORPH_NAMES, "body_height"} - set(nominal_dimensions)
         if missing:
             raise ValueError(f"nominal_dimensions lacks {sorted(missing)}")

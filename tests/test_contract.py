@@ -156,6 +156,56 @@ def test_c2envs_works_without_importing_torch():
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
 
 
+# ---------------------------------------------------------------------------- arguments
+@pytest.mark.parametrize("env_id", IDS)
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"frame_skip": -1}, r"frame_skip = -1 is outside the allowed range \[1, inf\)"),
+        ({"frame_skip": 0}, r"frame_skip = 0 is outside the allowed range \[1, inf\)"),
+        ({"frame_skip": 2.5}, r"frame_skip = 2.5 must be an integer in \[1, inf\)"),
+        ({"frame_skip": True}, r"frame_skip = True must be an integer in \[1, inf\)"),
+        ({"reset_noise_scale": float("nan")}, r"reset_noise_scale = nan must be a finite number"),
+        ({"reset_noise_scale": float("inf")}, r"reset_noise_scale = inf .* in \[0, inf\)"),
+        ({"reset_noise_scale": -0.1}, r"reset_noise_scale = -0.1 .* in \[0, inf\)"),
+    ],
+)
+def test_a_bad_frame_skip_or_noise_scale_is_refused_at_construction(env_id, kwargs, message):
+    # frame_skip=0 divided by zero, -1 gave a simulator that never advances, a NaN noise scale
+    # failed at the first reset with NumPy's OverflowError.
+    with pytest.raises(ValueError, match=message):
+        gym.make(env_id, **kwargs)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_a_frame_skip_steps_the_simulation_that_many_times(env_id):
+    stock, env = gym.make(env_id), gym.make(env_id, frame_skip=np.int64(3))
+    default_skip = stock.unwrapped.frame_skip
+    assert env.unwrapped.dt == pytest.approx(3 * stock.unwrapped.dt / default_skip)
+    env.reset(seed=0)
+    obs, *_ = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    assert np.isfinite(obs).all()
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_reset_options_that_are_no_dict_are_refused_and_the_episode_goes_on(env_id):
+    env = gym.make(env_id, max_episode_steps=8)
+    env.reset(seed=0)
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    for _ in range(3):
+        env.step(zero)
+    message = r"reset options = .* must be a dict such as \{'morph': design\} or None, got "
+    for bad in ([1, 2], "morph", 3):
+        for target in (env, env.unwrapped):  # through the registered wrappers and bare
+            with pytest.raises(TypeError, match=message + type(bad).__name__):
+                target.reset(options=bad)
+    assert env.get_wrapper_attr("_elapsed_steps") == 3  # refused before TimeLimit resets
+    truncations = [env.step(zero)[3] for _ in range(5)]
+    assert truncations == [False, False, False, False, True]
+    env.reset(options={})  # a dict, even empty, and None are fine
+    env.reset(options=None)
+
+
 # ---------------------------------------------------------------------------- TimeLimit
 @pytest.mark.parametrize("env_id", IDS)
 def test_a_refused_reset_does_not_restart_the_time_limit(env_id):

@@ -682,3 +682,57 @@ def test_fixed_total_mass_exports_its_masses(tmp_path):
     loaded = mujoco.MjModel.from_xml_path(str(tmp_path / "robot.xml"))
     np.testing.assert_allclose(loaded.body_mass, env.unwrapped.model.body_mass, rtol=1e-12)
     assert report["total_mass_kg"] == pytest.approx(14.0, rel=1e-12)
+
+
+# ---------------------------------------------------------------------------- arguments
+@pytest.mark.parametrize("env_id", list(ALL_STOCK))
+def test_a_non_finite_reward_weight_is_refused_at_construction(env_id):
+    with pytest.raises(ValueError, match=r"ctrl_cost_weight = inf must be a finite number"):
+        gym.make(env_id, ctrl_cost_weight=float("inf"))
+    with pytest.raises(ValueError, match=r"forward_reward_weight = nan must be a finite number"):
+        gym.make(env_id, forward_reward_weight=float("nan"))
+
+
+def test_an_mjcf_env_refuses_a_bad_frame_skip_and_noise_scale():
+    from c2envs.mjcf_env import MJCFEnv
+
+    xml = Path(gym.envs.mujoco.__file__).parent / "assets" / "hopper.xml"
+    for kwargs, message in (
+        ({"frame_skip": 0}, r"frame_skip = 0 is outside the allowed range \[1, inf\)"),
+        ({"frame_skip": -1}, r"frame_skip = -1 is outside the allowed range \[1, inf\)"),
+        ({"reset_noise_scale": float("nan")}, r"reset_noise_scale = nan must be a finite"),
+        ({"ctrl_cost_weight": float("-inf")}, r"ctrl_cost_weight = -inf must be a finite"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            MJCFEnv(xml, **kwargs)
+        with pytest.raises(ValueError, match=message):
+            c2envs.make_morph_env(xml, {"thigh": {"capsules": ["thigh_geom"]}}, **kwargs)
+    env = MJCFEnv(xml, frame_skip=2)
+    assert env.dt == pytest.approx(2 * env.model.opt.timestep)
+
+
+# ---------------------------------------------------------------------------- MuJoCo's log
+def test_mujoco_warnings_go_to_the_logger_not_to_a_file_in_the_working_folder(tmp_path, caplog):
+    # The autouse fixture made tmp_path the working folder; MuJoCo's own handler would append
+    # the warning to ./MUJOCO_LOG.TXT.
+    assert Path.cwd() == tmp_path
+    env = gym.make("C2HalfCheetah-v0")
+    env.reset(seed=0)
+    env.unwrapped.data.qvel[0] = np.nan
+    with caplog.at_level("WARNING", logger="c2envs.mujoco"):
+        *_, info = env.step(np.zeros(6, dtype=np.float32))
+    assert "BADQVEL" in info["physics_error"]  # MuJoCo still counts it in mjData
+    assert [r.name for r in caplog.records] == ["c2envs.mujoco"]
+    assert "Nan, Inf or huge value in QVEL" in caplog.records[0].getMessage()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_warning_handler_the_user_set_is_kept():
+    code = (
+        "import mujoco\n"
+        "mine = lambda message: None\n"
+        "mujoco.set_mju_user_warning(mine)\n"
+        "import c2envs\n"
+        "assert mujoco.get_mju_user_warning() is mine\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)

@@ -124,6 +124,25 @@ def test_bad_designs_raise_and_env_keeps_working(bad) -> None:
     env.close()
 
 
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"physics_dt": 0.0}, r"physics_dt = 0.0 must be a finite number in \(0, inf\)"),
+        ({"physics_dt": float("inf")}, r"physics_dt = inf must be a finite number"),
+        ({"alpha_1": float("nan")}, r"alpha_1 = nan must be a number \(not NaN\)"),
+        ({"cpg_frequency": float("nan")}, r"cpg_frequency = nan must be a number"),
+    ],
+)
+def test_bad_numeric_arguments_are_refused_at_construction(kwargs, message) -> None:
+    with pytest.raises(ValueError, match=message):
+        C2QuadrupedEnv(**kwargs)
+    # An infinity that means "no limit" stays allowed: the flip test never fires.
+    env = C2QuadrupedEnv(max_tilt=float("inf"))
+    env.reset(seed=0)
+    assert np.isfinite(env.step(env.action_space.sample())[0]).all()
+    env.close()
+
+
 def test_clip_morph() -> None:
     env = C2QuadrupedEnv(morph=[2.0, 0.1, 1.0, 1.0, 1.0, 1.0], clip_morph=True)
     np.testing.assert_array_equal(env.morph, [1.5, 0.5, 1, 1, 1, 1])
