@@ -99,7 +99,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--env", required=True, help="environment id, e.g. C2HalfCheetah-v0")
     run.add_argument("--method", default="c2", help="co-design method (default: c2)")
     run.add_argument("--profile", default=DEFAULT_PROFILE, help="profile name or .toml path")
-    run.add_argument("--seed", type=int, default=0)
+    run.add_argument(
+        "--seed",
+        type=_seed,
+        default=0,
+        help="seed of every random draw of the run: an integer in [0, 2**32-1] (default 0)",
+    )
     run.add_argument(
         "--out",
         type=Path,
@@ -170,6 +175,19 @@ def _positive_int(text: str) -> int:
         value = 0
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return value
+
+
+def _seed(text: str) -> int:
+    """``--seed``: an integer in [0, 2**32-1], NumPy's seed range (argparse names the flag)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 2**32 - 1:
+        raise argparse.ArgumentTypeError(
+            f"must be an integer in [0, 2**32-1] (0 to {2**32 - 1}), got {text[:40]!r}"
+        )
     return value
 
 

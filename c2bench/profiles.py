@@ -12,13 +12,14 @@ run (:class:`~c2bench.run_settings.RunSettings`); the algorithms never read them
 
 from __future__ import annotations
 
+import re
 import sys
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from c2algos.codesign import get_method
-from c2algos.codesign.config import RunConfig, field_names
+from c2algos.codesign.config import MAX_INT, RunConfig, field_names, short_repr
 from c2bench.run_settings import RunSettings
 
 if sys.version_info >= (3, 11):
@@ -55,19 +56,44 @@ def load_profile(profile: str) -> tuple[str, dict[str, Any]]:
     ``description`` among the values)."""
     path = Path(profile)
     if path.suffix == ".toml" and path.is_file():
-        name, text = path.stem, path.read_text()
+        name, values = path.stem, _read_profile_file(path)
     elif profile in available_profiles():
-        name, text = profile, (_profile_folder() / f"{profile}.toml").read_text()
+        name, values = profile, _read_profile_file(_profile_folder() / f"{profile}.toml")
     else:
         raise ValueError(
             f"unknown profile {profile!r}: choose one of {list(available_profiles())} "
             "or give the path of a .toml profile file"
         )
-    values = tomllib.loads(text)
     misplaced = sorted(set(values) & set(IDENTITY_KEYS))
     if misplaced:
         raise ValueError(f"profile {name!r} sets {misplaced}: these are command-line flags")
     return name, values
+
+
+def _read_profile_file(path: Any) -> dict[str, Any]:
+    """The TOML table of a profile file; ``ValueError`` naming the file (and the line of a
+    syntax error, which shows its key) if it is not UTF-8 or not TOML."""
+    data = path.read_bytes()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise ValueError(
+            f"profile file {path}: not UTF-8 text (byte {data[err.start]:#04x} at offset "
+            f"{err.start}); save it as UTF-8"
+        ) from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"profile file {path}: not valid TOML: {err}{_where(text, err)}") from None
+
+
+def _where(text: str, err: Exception) -> str:
+    """``: 'alpha = 0.3x'``, the line (cut) where tomllib reports an error."""
+    found = re.search(r"at line (\d+)", str(err))
+    lines = text.splitlines()
+    if not found or not 1 <= int(found.group(1)) <= len(lines):
+        return ""
+    return f": {short_repr(lines[int(found.group(1)) - 1].strip())}"
 
 
 def env_facts(env_id: str) -> dict[str, Any]:
@@ -97,6 +123,15 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)
 
 
+def _as_float(value: Any) -> float | None:
+    """``value`` as a finite float, or ``None`` (NaN, an infinity, an int beyond floats)."""
+    try:
+        number = float(value)
+    except OverflowError:
+        return None
+    return number if abs(number) < float("inf") else None
+
+
 def resolve_run(
     env_id: str,
     method: str,
@@ -123,14 +158,19 @@ def resolve_run(
     merged = {**env_facts(env_id), **values, **settings, **overrides}
     per_step = merged.pop("beta_target_return_per_step", None)
     if per_step is not None and "beta_target_return" not in {**values, **settings, **overrides}:
-        if not _is_number(per_step):
-            raise ValueError(f"beta_target_return_per_step = {per_step!r} must be a number")
+        if not _is_number(per_step) or _as_float(per_step) is None:
+            raise ValueError(
+                f"beta_target_return_per_step = {short_repr(per_step)} must be a finite number"
+            )
         length = merged.get("episode_length", RunConfig.episode_length)
-        if _is_number(length):  # else the validation below names episode_length
-            merged["beta_target_return"] = float(per_step) * length
+        # Else the validation below names episode_length (an int of 400 digits overflowed).
+        if _is_number(length) and abs(length) <= MAX_INT:
+            merged["beta_target_return"] = _as_float(per_step) * length
     unknown = sorted(set(merged) - set(field_names()))
     if unknown:
-        raise ValueError(f"unknown config key(s) {unknown}; known keys: {field_names()}")
+        raise ValueError(
+            f"unknown config key(s) {short_repr(unknown)}; known keys: {field_names()}"
+        )
     identity = {"env_id": env_id, "method": method, "seed": seed, "device": device}
     config = RunConfig.from_dict({**merged, **identity, "env_kwargs": dict(env_kwargs or {})})
     return RunSettings(config, name, description)

@@ -173,3 +173,98 @@ def test_a_committed_config_json_reads_back_to_the_same_file_and_hash():
     assert config_sha256(settings.to_dict()) == config_sha256(saved)
     with pytest.raises(ValueError, match="profile = 3 must be a string"):
         RunSettings.from_saved({**saved, "profile": 3})
+
+
+# ----------------------------------------------------------------------------- hostile values
+HUGE = 10**400  # an int no float holds
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        # OverflowError in profiles.py (episode_length x R_target per step) before the fix.
+        ({"episode_length": HUGE}, r"episode_length = 1000\S*\.\.\.0* \(401 digits\) is too "),
+        ({"batch_size": 2**63}, r"batch_size = 9223372036854775808 is too large: at most 2\*\*63"),
+        ({"ucb_kappa": HUGE}, r"ucb_kappa = \S+ \(401 digits\) must be a finite number in \["),
+        ({"alpha": HUGE}, r"alpha = \S+ \(401 digits\) must be a finite number in \[0.0, inf\]"),
+        ({"initial_designs": [[1.0, HUGE]]}, r"initial_designs = .* finite numbers"),
+        ({"ucb_kappa": 1e308}, r"ucb_kappa = 1e\+308 is outside the allowed range \[0.0, 100.0\]"),
+        (
+            {"net_arch": [100000000, 100000000]},
+            r"net_arch = \[100000000, 100000000\] must be .* ints in \[1, 4096\]",
+        ),
+        ({"net_arch": [64, 4097]}, r"ints in \[1, 4096\]"),
+    ],
+)
+def test_huge_and_absurd_values_are_refused_in_one_short_line(overrides, message):
+    with pytest.raises(ValueError, match=message) as caught:
+        resolve_config("C2HalfCheetah-v0", "c2", "smoke", overrides=overrides)
+    assert "\n" not in str(caught.value) and len(str(caught.value)) < 300
+
+
+def test_the_largest_allowed_values_pass():
+    config = resolve_config(
+        "C2HalfCheetah-v0",
+        "c2",
+        "smoke",
+        overrides={"net_arch": [4096, 1], "ucb_kappa": 100.0, "pso_particles": 2**63 - 1},
+    )
+    assert config.net_arch == [4096, 1] and config.ucb_kappa == 100.0
+
+
+FLOAT_FIELDS = [f.name for f in dataclasses.fields(RunConfig) if f.metadata["kind"] is float]
+
+
+@pytest.mark.parametrize("key", FLOAT_FIELDS)
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+def test_every_float_field_refuses_nan_and_infinities(key, bad):
+    with pytest.raises(ValueError, match=rf"^{key} = -?(nan|inf) must be a finite number"):
+        RunConfig(**{key: bad}).validate()
+
+
+def test_a_profile_value_of_1000_digits_is_refused_not_a_traceback(tmp_path):
+    for key in ("ucb_kappa", "episode_length", "beta_target_return_per_step"):
+        path = tmp_path / f"{key}.toml"
+        path.write_text(f"{key} = {10**1000}\n")
+        with pytest.raises(ValueError, match=rf"{key} = 1000\S+ \(1001 digits\)") as caught:
+            resolve_config("C2HalfCheetah-v0", "c2", str(path))
+        assert len(str(caught.value)) < 300
+
+
+def test_a_huge_string_in_a_profile_is_cut_in_the_message(tmp_path):
+    path = tmp_path / "huge.toml"
+    path.write_text(f'search_sampler = "{"a" * 10_000_000}"\n')
+    with pytest.raises(
+        ValueError, match=r"search_sampler = 'aaa+\.\.\.a+' must be one of"
+    ) as caught:
+        resolve_config("C2HalfCheetah-v0", "c2", str(path))
+    assert len(str(caught.value)) < 300
+    path.write_text(f"{'k' * 10_000_000} = 1\n")  # a huge unknown key
+    with pytest.raises(ValueError, match=r"unknown config key\(s\) \['kkk+\.\.\.k+'\]") as caught:
+        resolve_config("C2HalfCheetah-v0", "c2", str(path))
+    assert len(str(caught.value)) < 3000  # the message lists the known keys
+
+
+def test_a_profile_that_is_not_utf8_or_not_toml_names_the_file_and_line(tmp_path):
+    path = tmp_path / "latin1.toml"
+    path.write_bytes("# réglages\nepisode_length = 50\n".encode("latin-1"))
+    with pytest.raises(ValueError, match=rf"^profile file {path}: not UTF-8 text \(byte 0xe9 at "):
+        resolve_config("C2HalfCheetah-v0", "c2", str(path))
+    path = tmp_path / "broken.toml"
+    path.write_text("episode_length = 50\nalpha = 0.3x\n")
+    with pytest.raises(
+        ValueError,
+        match=rf"^profile file {path}: not valid TOML: .*\(at line 2, column \d+\): "
+        r"'alpha = 0.3x'$",
+    ):
+        resolve_config("C2HalfCheetah-v0", "c2", str(path))
+    path.write_text("net_arch = [64, 64\n")
+    with pytest.raises(ValueError, match=rf"^profile file {path}: not valid TOML: Unclosed"):
+        resolve_config("C2HalfCheetah-v0", "c2", str(path))
+
+
+def test_the_seed_range_is_numpys():
+    assert "in [0, 4294967295]" in field_docs()["seed"]
+    RunConfig(seed=2**32 - 1).validate()
+    with pytest.raises(ValueError, match=r"seed = 4294967296 is outside the allowed range"):
+        RunConfig(seed=2**32).validate()

@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import math
+import reprlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -34,6 +35,37 @@ from c2algos.codesign.search import optuna_search, pso_search
 from c2algos.td3bc import TD3BC
 
 _MISSING = dataclasses.MISSING
+
+# The largest integer a field takes: what NumPy and torch index and count with (int64).
+MAX_INT = 2**63 - 1
+# The widest hidden layer of net_arch: far above any published setting (the paper's 200, SB3's
+# 400), yet small enough that twin critics, targets and Adam's state fit in a few GB.
+MAX_LAYER_WIDTH = 4096
+
+
+class _ShortRepr(reprlib.Repr):
+    def repr_int(self, x: int, level: int) -> str:
+        text = repr(x)
+        if len(text) <= self.maxlong:
+            return text
+        return f"{text[:12]}...{text[-12:]} ({len(text.lstrip('-'))} digits)"
+
+
+# Values in error messages: a 100 MB string or a 1000-digit integer is cut, not echoed whole.
+_SHORT = _ShortRepr()
+_SHORT.maxstring = _SHORT.maxother = 80
+_SHORT.maxlong = 40
+_SHORT.maxlist = _SHORT.maxtuple = _SHORT.maxdict = _SHORT.maxset = 12
+_SHORT.maxlevel = 3
+
+
+def short_repr(value: Any) -> str:
+    """``repr(value)`` for an error message, cut to about 100 characters (long strings, long
+    lists, huge integers: ``'aaaa...aaaa'``, ``[1, 2, ...]``, ``1234...6789``)."""
+    try:
+        return _SHORT.repr(value)
+    except ValueError:  # an int beyond Python's digit limit for str()
+        return f"<an integer of {value.bit_length()} bits>"
 
 
 def default_of(owner: Callable[..., Any], name: str) -> Any:
@@ -126,7 +158,7 @@ class RunConfig:
     # Checked against the registry by get_method (resolve_config, CoDesign): the registry's
     # module builds its learners from this config, so this module does not import it.
     method: str = hp("c2", "co-design method (a key of c2algos.codesign.METHODS)")
-    seed: int = hp(0, "seed of every random draw of the run", low=0)
+    seed: int = hp(0, "seed of every random draw of the run", low=0, high=2**32 - 1)
     device: str = hp("auto", "torch device: auto, cpu, cuda or cuda:N")
     precision: str = hp(
         "fp32", "matmul precision of the networks (bf16: autocast)", choices=_precisions
@@ -155,7 +187,9 @@ class RunConfig:
     design_sequence: list = hp([], "designs of the 'sequence' search, one per later iteration")
     # --- TD3 family (appendix table)
     batch_size: int = hp(256, "minibatch size of every gradient step", low=1)
-    net_arch: list = hp([200, 200, 200, 200], "hidden layer widths of actors and critics")
+    net_arch: list = hp(
+        [200, 200, 200, 200], "hidden layer widths of actors and critics, each in [1, 4096]"
+    )
     learning_rate: float = hp(3e-4, "Adam learning rate", low=0.0, high=1.0, open_low=True)
     gamma: float = hp(0.99, "discount factor", low=0.0, high=1.0, open_low=True)
     tau: float = hp(0.005, "Polyak weight of the target networks", low=0.0, high=1.0, open_low=True)
@@ -229,7 +263,10 @@ class RunConfig:
     search_random_steps: int = hp(30, "random exploration steps per design search", low=1)
     search_bo_steps: int = hp(30, "guided (BO) steps per design search", low=0)
     ucb_kappa: float = hp(
-        default_of(optuna_search, "kappa"), "kappa of GP-UCB (mean + kappa std)", low=0.0
+        default_of(optuna_search, "kappa"),
+        "kappa of GP-UCB (mean + kappa std)",
+        low=0.0,
+        high=100.0,  # beyond it UCB is the std alone; near 1e308 it overflows to NaN
     )
     surrogate_states: int = hp(32, "initial states from D_init per surrogate score", low=1)
     pso_particles: int = hp(
@@ -284,7 +321,9 @@ class RunConfig:
         """A validated config from a mapping of field values (e.g. a run's saved config)."""
         unknown = sorted(set(values) - set(field_names()))
         if unknown:
-            raise ValueError(f"unknown config key(s) {unknown}; known keys: {field_names()}")
+            raise ValueError(
+                f"unknown config key(s) {short_repr(unknown)}; known keys: {field_names()}"
+            )
         config = cls(**values)
         config.validate()
         return config
@@ -305,14 +344,24 @@ class RunConfig:
                 f"beta_init = {self.beta_init} is outside [beta_min, beta_max] = "
                 f"[{self.beta_min}, {self.beta_max}]"
             )
-        if not self.net_arch or not all(_is_int(n) and n > 0 for n in self.net_arch):
-            raise ValueError(f"net_arch = {self.net_arch!r} must be a non-empty list of ints > 0")
+        if not self.net_arch or not all(
+            _is_int(n) and 0 < n <= MAX_LAYER_WIDTH for n in self.net_arch
+        ):
+            # Refused here, before a network is allocated (the allocator's error otherwise).
+            raise ValueError(
+                f"net_arch = {short_repr(self.net_arch)} must be a non-empty list of hidden "
+                f"layer widths, ints in [1, {MAX_LAYER_WIDTH}]"
+            )
         for key in ("initial_designs", "design_sequence"):
             designs = getattr(self, key)
             if not all(isinstance(d, list) and all(_is_real(x) for x in d) for d in designs):
-                raise ValueError(f"{key} = {designs!r} must be a list of lists of numbers")
+                raise ValueError(
+                    f"{key} = {short_repr(designs)} must be a list of lists of finite numbers"
+                )
         if self.device not in ("auto", "cpu", "cuda") and not self.device.startswith("cuda:"):
-            raise ValueError(f"device = {self.device!r} must be auto, cpu, cuda or cuda:N")
+            raise ValueError(
+                f"device = {short_repr(self.device)} must be auto, cpu, cuda or cuda:N"
+            )
 
 
 def saved_values(values: dict[str, Any], *, defaults: bool = True) -> dict[str, Any]:
@@ -361,8 +410,18 @@ def _is_int(value: Any) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
+def _is_number(value: Any) -> bool:
+    return _is_int(value) or isinstance(value, float)
+
+
 def _is_real(value: Any) -> bool:
-    return (_is_int(value) or isinstance(value, float)) and math.isfinite(value)
+    """A finite int or float (an int too large for a float is not finite)."""
+    if not _is_number(value):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:
+        return False
 
 
 def _check_field(f: dataclasses.Field, value: Any) -> None:
@@ -377,17 +436,25 @@ def _check_field(f: dataclasses.Field, value: Any) -> None:
         list: isinstance(value, list),
         dict: isinstance(value, dict) and all(isinstance(k, str) for k in value),
     }[kind]
+    shown = short_repr(value)
     if not ok:
+        if kind is float and _is_number(value):  # NaN, an infinity, an int beyond floats
+            bounds = "" if m["low"] is None and m["high"] is None else f" in {_range(f)}"
+            raise ValueError(f"{f.name} = {shown} must be a finite number{bounds}: {m['doc']}")
         raise ValueError(
-            f"{f.name} = {value!r} must be of type {kind.__name__}{_allowed(f)}: {m['doc']}"
+            f"{f.name} = {shown} must be of type {kind.__name__}{_allowed(f)}: {m['doc']}"
         )
     if m["choices"] is not None:
         choices = m["choices"]() if callable(m["choices"]) else m["choices"]
         if value not in choices:
-            raise ValueError(f"{f.name} = {value!r} must be one of {list(choices)}")
+            raise ValueError(f"{f.name} = {shown} must be one of {list(choices)}")
     low, high = m["low"], m["high"]
     if kind in (int, float) and (
         (low is not None and (value < low or (m["open_low"] and value == low)))
         or (high is not None and value > high)
     ):
-        raise ValueError(f"{f.name} = {value!r} is outside the allowed range {_range(f)}")
+        raise ValueError(f"{f.name} = {shown} is outside the allowed range {_range(f)}")
+    if kind is int and abs(value) > MAX_INT:
+        raise ValueError(
+            f"{f.name} = {shown} is too large: at most 2**63 - 1 (a 64-bit integer), in {_range(f)}"
+        )

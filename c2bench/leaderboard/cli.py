@@ -205,6 +205,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
         print(f"c2 bench report: error: {args.dir} is not a directory", file=sys.stderr)
         return EXIT_INPUT
     try:
+        _check_writable(args.dir, plots=not args.no_plots)  # before anything is written
         report = write_report(
             args.dir, plots=not args.no_plots, strict=args.strict, complete_only=args.complete_only
         )
@@ -213,6 +214,14 @@ def _cmd_report(args: argparse.Namespace) -> int:
             print(f"c2 bench report: error: {problem.text(args.dir)}", file=sys.stderr)
         print(f"c2 bench report: {err} (--strict): nothing written", file=sys.stderr)
         return EXIT_FAILED
+    except OSError as err:  # a read-only folder, a full disk
+        where = f" ({err.filename})" if err.filename else ""
+        print(
+            f"c2 bench report: error: cannot write the report into {args.dir}: "
+            f"{err.strerror or err}{where}",
+            file=sys.stderr,
+        )
+        return EXIT_INPUT
     for problem in report.problems:
         print(f"c2 bench report: problem: {problem.text(args.dir)}", file=sys.stderr)
     partial = [r for r in report.runs if not r.complete]
@@ -222,6 +231,19 @@ def _cmd_report(args: argparse.Namespace) -> int:
         + f"), {len(report.problems)} problem(s)"
     )
     return 0
+
+
+def _check_writable(root: Path, *, plots: bool) -> None:
+    """Raise ``OSError`` if the report's folders take no file (a read-only folder)."""
+    import tempfile
+
+    folders = [root] + ([root / "plots"] if plots and (root / "plots").is_dir() else [])
+    for folder in folders:
+        try:
+            with tempfile.TemporaryFile(dir=folder):
+                pass
+        except OSError as err:  # named by the folder, not by the probe's random name
+            raise OSError(err.errno, err.strerror, str(folder)) from None
 
 
 def main(argv: list[str] | None = None) -> int:
