@@ -63,14 +63,14 @@ class MJCFEnv(MujocoEnv, utils.EzPickle):
     | Parameter                                    | Type      | Default | Description                                               |
     |----------------------------------------------|-----------|---------|-----------------------------------------------------------|
     | `xml_file`                                   | **str**   |         | Path to the MJCF file (relative to the working directory) |
-    | `frame_skip`                                 | **int**   | `5`     | MuJoCo steps per env step                                 |
+    | `frame_skip`                                 | **int**   | `5`     | MuJoCo steps per env step (an integer >= 1)               |
     | `default_camera_config`                      | **dict**  | `None`  | Attributes of the rendering camera (`None`: a side view at 4x the robot's radius) |
     | `forward_reward_weight`                      | **float** | `1`     | $w_{forward}$                                             |
     | `ctrl_cost_weight`                           | **float** | `0.1`   | $w_{control}$                                             |
     | `healthy_reward`                             | **float** | `0`     | Reward per healthy step                                   |
     | `healthy_z_range`                            | **tuple** | `None`  | Healthy height range of the root body (`None`: no limit)  |
     | `terminate_when_unhealthy`                   | **bool**  | `True`  | End the episode when unhealthy                            |
-    | `reset_noise_scale`                          | **float** | `0.1`   | $s$ of Starting State                                     |
+    | `reset_noise_scale`                          | **float** | `0.1`   | $s$ of Starting State (finite, >= 0)                      |
     | `exclude_current_positions_from_observation` | **bool**  | `True`  | Leave the root's $x$, $y$ out of the observation          |
     """
 

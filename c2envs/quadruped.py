@@ -297,8 +297,8 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     | morph | ones | initial design (array-like or partial dict) |
     | clip_morph | False | clip out-of-range designs instead of raising |
     | render_mode | None | None or "rgb_array" (PyBullet tiny renderer, headless) |
-    | physics_dt | 0.002 | physics (and CPG) step, s |
-    | frame_skip | 5 | physics steps per action |
+    | physics_dt | 0.002 | physics (and CPG) step, s (finite, > 0) |
+    | frame_skip | 5 | physics steps per action (an integer >= 1) |
     | nominal_dimensions | see table | sizes at scale 1 plus body_height, m |
     | material_density | 1240.0 | PLA density, kg/m^3 |
     | infill | 0.2 | effective fill fraction of the printed parts |
@@ -332,7 +332,7 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     | max_tilt | 1.0 | flip threshold on roll and pitch deviation, rad |
     | fall_height_fraction | 0.5 | fall threshold, fraction of the shorter leg above H/2 |
     | spawn_clearance | 0.01 | initial gap under the robot's lowest point, m |
-    | reset_noise_scale | 0.05 | initial hip angle (rad) and velocity (rad/s) noise |
+    | reset_noise_scale | 0.05 | initial hip angle (rad) and velocity (rad/s) noise (finite, >= 0) |
     | width, height | 320, 240 | rendered frame size, pixels |
     | camera_distance, camera_yaw, camera_pitch | 0.6, 50.0, -25.0 | tracking camera (m, deg) |
     """
