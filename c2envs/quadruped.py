@@ -17,6 +17,7 @@ import numpy as np
 from gymnasium import spaces, utils
 
 from c2envs._gymnasium import ezpickle_state_args
+from c2envs.arguments import check_frame_skip, check_numbers, check_positive_finite, check_scale
 from c2envs.cpg import CPG
 from c2envs.morphology import MorphLike, MorphologyMixin
 from c2envs.physics import step_problem
@@ -296,8 +297,8 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     | morph | ones | initial design (array-like or partial dict) |
     | clip_morph | False | clip out-of-range designs instead of raising |
     | render_mode | None | None or "rgb_array" (PyBullet tiny renderer, headless) |
-    | physics_dt | 0.002 | physics (and CPG) step, s |
-    | frame_skip | 5 | physics steps per action |
+    | physics_dt | 0.002 | physics (and CPG) step, s (finite, > 0) |
+    | frame_skip | 5 | physics steps per action (an integer >= 1) |
     | nominal_dimensions | see table | sizes at scale 1 plus body_height, m |
     | material_density | 1240.0 | PLA density, kg/m^3 |
     | infill | 0.2 | effective fill fraction of the printed parts |
@@ -331,7 +332,7 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     | max_tilt | 1.0 | flip threshold on roll and pitch deviation, rad |
     | fall_height_fraction | 0.5 | fall threshold, fraction of the shorter leg above H/2 |
     | spawn_clearance | 0.01 | initial gap under the robot's lowest point, m |
-    | reset_noise_scale | 0.05 | initial hip angle (rad) and velocity (rad/s) noise |
+    | reset_noise_scale | 0.05 | initial hip angle (rad) and velocity (rad/s) noise (finite, >= 0) |
     | width, height | 320, 240 | rendered frame size, pixels |
     | camera_distance, camera_yaw, camera_pitch | 0.6, 50.0, -25.0 | tracking camera (m, deg) |
     """
@@ -382,9 +383,15 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         camera_pitch: float = -25.0,
     ) -> None:
         # Pickling and deepcopy rebuild the env from these (see __getstate__).
-        utils.EzPickle.__init__(self, **{k: v for k, v in locals().items() if k != "self"})
+        arguments = {k: v for k, v in locals().items() if k != "self"}
+        utils.EzPickle.__init__(self, **arguments)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        # Before anything is built: a frame skip of 0 divides by zero, -1 never advances.
+        check_frame_skip(frame_skip)
+        check_positive_finite(physics_dt, "physics_dt")
+        check_scale(reset_noise_scale)
+        check_numbers(arguments, finite=False)
         missing = {*MORPH_NAMES, "body_height"} - set(nominal_dimensions)
         if missing:
             raise ValueError(f"nominal_dimensions lacks {sorted(missing)}")
