@@ -4,9 +4,11 @@ A profile is a TOML file in ``c2bench/profiles`` (``smoke``, ``quick``, ``tenth`
 or any path to such a file; it lists only the :class:`~c2algos.codesign.RunConfig` fields that
 differ from their defaults (the paper's values). Facts about an env that every profile shares
 (its fixed initial designs and the R_target of Eq. 13 per step) live once, in
-``c2bench/profiles/envs.toml``. :func:`resolve_config` merges, in this order: the defaults, the
-env's facts, the profile, the method's own settings (``MethodSpec.settings``), the overrides
-and the run's identity, and validates the result. The profile's name and description label the
+``c2bench/profiles/envs.toml``; the fixed initial designs are the default
+``initial_design_rule``'s, and a run that names another rule draws them all by that rule.
+:func:`resolve_config` merges, in this order: the defaults, the env's facts, the profile, the
+method's own settings (``MethodSpec.settings``), the overrides and the run's identity, and
+validates the result. The profile's name and description label the
 run (:class:`~c2bench.run_settings.RunSettings`); the algorithms never read them.
 """
 
@@ -120,7 +122,14 @@ def resolve_run(
         hint = ", ".join(f"--{k.replace('_id', '').replace('_', '-')}" for k in flags)
         raise ValueError(f"{flags} cannot be overridden: use the command-line flag(s) {hint}")
     settings = dict(get_method(method).settings)
-    merged = {**env_facts(env_id), **values, **settings, **overrides}
+    facts = env_facts(env_id)
+    chosen = {**values, **settings, **overrides}
+    if (
+        chosen.get("initial_design_rule", RunConfig.initial_design_rule)
+        != RunConfig.initial_design_rule
+    ):
+        facts.pop("initial_designs", None)  # the env's fixed designs belong to the default rule
+    merged = {**facts, **chosen}
     per_step = merged.pop("beta_target_return_per_step", None)
     if per_step is not None and "beta_target_return" not in {**values, **settings, **overrides}:
         if not _is_number(per_step):

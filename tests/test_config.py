@@ -169,7 +169,10 @@ def test_a_committed_config_json_reads_back_to_the_same_file_and_hash():
     saved = json.loads((path / "C2HalfCheetah-v0/c2/seed0/config.json").read_text())
     settings = RunSettings.from_saved(saved)
     assert settings.profile == "tenth" and settings.config.beta_rule == "derived"
-    assert settings.to_dict() == saved
+    read = settings.to_dict()
+    assert {k: read[k] for k in saved} == saved
+    added = set(read) - set(saved)  # fields added since: what the run did (their defaults)
+    assert all(read[k] == getattr(RunConfig(), k) for k in added)
     assert config_sha256(settings.to_dict()) == config_sha256(saved)
     with pytest.raises(ValueError, match="profile = 3 must be a string"):
         RunSettings.from_saved({**saved, "profile": 3})

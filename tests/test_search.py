@@ -8,11 +8,15 @@ import optuna
 import pytest
 from scipy.optimize import approx_fprime
 
+from c2algos.codesign import RunConfig
 from c2algos.codesign.gp import _neg_log_posterior, _prior_mode, fit_gp, maximize_ucb
 from c2algos.codesign.search import (
+    PSO_BOUNDARIES,
     SAMPLERS,
+    SEARCHES,
     GPUCBSampler,
     SamplerSpec,
+    SearchRequest,
     describe_samplers,
     make_sampler,
     optuna_search,
@@ -222,3 +226,43 @@ def test_gp_fits_interpolates_and_is_uncertain_away_from_data():
     assert np.all((best >= 0) & (best <= 1))
     raw_ucb, _ = gp.ucb(np.random.default_rng(0).random((256, 3)), 2.576)
     assert gp.ucb(best[None], 2.576)[0][0] >= raw_ucb.max() - 1e-9
+
+
+def test_pso_boundary_nearest_reaches_the_bound_where_periodic_does_not():
+    # A monotone objective: its maximum is the all-max corner.
+    def monotone(x):
+        return x.sum(axis=1)
+
+    kwargs = dict(seed=0, n_particles=20, iterations=30)
+    periodic = pso_search(monotone, LOW, HIGH, **kwargs)
+    assert periodic.best_design.max() < HIGH[0] - 0.02  # wraps around: never settles on it
+    for boundary in ("nearest", "reflective", "shrink", "intermediate"):
+        bounded = pso_search(monotone, LOW, HIGH, boundary=boundary, **kwargs)
+        assert np.all(bounded.designs >= LOW - 1e-12) and np.all(bounded.designs <= HIGH + 1e-12)
+        assert bounded.best_value > periodic.best_value
+    nearest = pso_search(monotone, LOW, HIGH, boundary="nearest", **kwargs)
+    np.testing.assert_allclose(nearest.best_design, HIGH)
+    # The config's pso_boundary reaches the swarm through the registered "pso" search.
+    config = RunConfig(pso_boundary="nearest", pso_particles=20, pso_iterations=30)
+    request = SearchRequest(
+        config=config,
+        iteration=5,
+        low=LOW,
+        high=HIGH,
+        names=list("abcd"),
+        rng=np.random.default_rng(0),
+        seed=0,
+        surrogate=monotone,
+    )
+    np.testing.assert_allclose(SEARCHES["pso"].propose(request), HIGH)
+    assert RunConfig().pso_boundary == "periodic"  # pyswarms' and Luck et al.'s default
+
+
+def test_a_bad_pso_boundary_is_one_line_naming_the_strategies():
+    with pytest.raises(ValueError) as err:
+        RunConfig(pso_boundary="clip").validate()
+    message = str(err.value)
+    assert "\n" not in message and "pso_boundary = 'clip' must be one of" in message
+    assert all(name in message for name in PSO_BOUNDARIES)
+    with pytest.raises(ValueError, match="unknown PSO boundary 'clip'; choose one of"):
+        pso_search(peak, LOW, HIGH, seed=0, boundary="clip")

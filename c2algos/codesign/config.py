@@ -111,6 +111,18 @@ def _actor_squashes() -> Sequence[str]:
     return sorted(ACTOR_SQUASHES)
 
 
+def _initial_design_rules() -> Sequence[str]:
+    from c2algos.codesign.initial_designs import INITIAL_DESIGN_RULES
+
+    return list(INITIAL_DESIGN_RULES)
+
+
+def _pso_boundaries() -> Sequence[str]:
+    from c2algos.codesign.search import PSO_BOUNDARIES
+
+    return list(PSO_BOUNDARIES)
+
+
 def _precisions() -> Sequence[str]:
     from c2algos.precision import PRECISIONS
 
@@ -150,7 +162,13 @@ class RunConfig:
         False, "every other optimised iteration takes a uniformly random design"
     )
     initial_designs: list = hp(
-        [], "the initial designs (missing ones: the default, then uniform draws)"
+        [], "the initial designs (missing ones: drawn by initial_design_rule)"
+    )
+    initial_design_rule: str = hp(
+        "default_then_uniform",
+        "how the initial designs not listed are drawn (c2algos.codesign.initial_designs; "
+        "default_then_uniform: the paper's; size_stratified: mean scale spans the box)",
+        choices=_initial_design_rules,
     )
     design_sequence: list = hp([], "designs of the 'sequence' search, one per later iteration")
     # --- TD3 family (appendix table)
@@ -241,6 +259,12 @@ class RunConfig:
     pso_c1: float = hp(default_of(pso_search, "c1"), "PSO cognitive weight", low=0.0)
     pso_c2: float = hp(default_of(pso_search, "c2"), "PSO social weight", low=0.0)
     pso_w: float = hp(default_of(pso_search, "w"), "PSO inertia", low=0.0)
+    pso_boundary: str = hp(
+        default_of(pso_search, "boundary"),
+        "what a PSO particle leaving the box becomes (pyswarms' bh_strategy; periodic: "
+        "pyswarms' default and Luck et al.'s, which rarely settles on a bound)",
+        choices=_pso_boundaries,
+    )
     # --- evaluation
     eval_episodes: int = hp(5, "deterministic evaluation episodes per design", low=1)
     eval_population: bool = hp(

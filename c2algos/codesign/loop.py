@@ -33,6 +33,7 @@ import numpy as np
 import torch as th
 
 from c2algos.codesign.config import RunConfig
+from c2algos.codesign.initial_designs import DEFAULT_RULE, drawn_initial_designs
 from c2algos.codesign.methods import get_method
 from c2algos.codesign.probe import SurrogateProbe, probe_designs
 from c2algos.codesign.search import SEARCHES, SearchRequest, SearchSpec
@@ -40,6 +41,7 @@ from c2algos.codesign.trainer import Chunk, ConcurrentTrainer
 
 CONTRACT = ("morph_names", "morph_space", "default_morph", "set_morph", "validate_morph")
 _EVAL_SEED_OFFSET = 1_000_000  # eval episodes never reuse a training episode's seed
+_INITIAL_SEED_OFFSET = 2_000_000  # the drawn initial designs: no episode's or eval's seed
 
 
 def derive_seed(*keys: int) -> int:
@@ -292,9 +294,17 @@ class CoDesign:
         return SEARCHES[self.method.search]
 
     def _initial_design(self, iteration: int, rng: np.random.Generator) -> np.ndarray:
-        """The listed initial design; without a list the default, then uniform draws."""
+        """The listed initial design; past the list the config's initial_design_rule (its
+        default: the default design, then uniform draws)."""
         if iteration < len(self.initial_designs):
             return self.initial_designs[iteration]
+        rule = self.config.initial_design_rule
+        if rule != DEFAULT_RULE:
+            n, seed = (
+                self.config.n_initial_designs,
+                derive_seed(self.config.seed, 0, _INITIAL_SEED_OFFSET),
+            )
+            return drawn_initial_designs(rule, n, self.space.low, self.space.high, seed)[iteration]
         if iteration == 0 and not self.initial_designs:
             return self.env.unwrapped.default_morph.copy()
         return rng.uniform(self.space.low, self.space.high)

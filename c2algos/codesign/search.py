@@ -39,6 +39,7 @@ from c2algos.codesign.gp import fit_gp, maximize_ucb
 from c2algos.codesign.registry import register
 
 __all__ = [
+    "PSO_BOUNDARIES",
     "SAMPLERS",
     "SEARCHES",
     "GPUCBSampler",
@@ -55,6 +56,18 @@ __all__ = [
 ]
 
 BatchObjective = Callable[[np.ndarray], np.ndarray]
+
+#: pyswarms' boundary strategies (``GlobalBestPSO(bh_strategy=...)``, pyswarms 1.3.0): what a
+#: particle that leaves the design box becomes. ``periodic`` (pyswarms' default, and Luck et
+#: al.'s code, which keeps it) wraps it to the other side, so the swarm rarely settles on a bound.
+PSO_BOUNDARIES: dict[str, str] = {
+    "periodic": "re-enters on the opposite side of the box (pyswarms' default, Luck et al.'s)",
+    "nearest": "moved to the nearest bound",
+    "reflective": "mirrored from the bound back into the box",
+    "shrink": "its velocity shrunk so that it lands on the bound",
+    "random": "moved to a uniformly random point between the bounds",
+    "intermediate": "moved half-way between its last position and the bound it crossed",
+}
 
 
 @dataclass
@@ -400,6 +413,7 @@ def pso_search(
     c1: float = 0.5,
     c2: float = 0.3,
     w: float = 0.9,
+    boundary: str = "periodic",
 ) -> SearchResult:
     """Global-best PSO (pyswarms' ``GlobalBestPSO``, Luck et al.'s settings), maximising.
 
@@ -416,8 +430,13 @@ def pso_search(
         c1: cognitive coefficient.
         c2: social coefficient.
         w: inertia weight.
+        boundary: what a particle leaving the box becomes, a key of :data:`PSO_BOUNDARIES`
+            (pyswarms' ``bh_strategy``; ``periodic``, its default, cannot settle on a bound).
     """
     import logging
+
+    if boundary not in PSO_BOUNDARIES:
+        raise ValueError(f"unknown PSO boundary {boundary!r}; choose one of {list(PSO_BOUNDARIES)}")
 
     from c2algos import _pyswarms
 
@@ -433,6 +452,7 @@ def pso_search(
                 dimensions=len(low),
                 options={"c1": c1, "c2": c2, "w": w},
                 bounds=(np.asarray(low, float), np.asarray(high, float)),
+                bh_strategy=boundary,
             )
         evaluated: list[tuple[np.ndarray, np.ndarray]] = []
 
@@ -527,7 +547,7 @@ def _bayesian_optimisation(r: SearchRequest) -> np.ndarray:
 def _particle_swarm(r: SearchRequest) -> np.ndarray:
     c = r.config
     swarm = dict(n_particles=c.pso_particles, iterations=c.pso_iterations, c1=c.pso_c1)
-    swarm.update(c2=c.pso_c2, w=c.pso_w)
+    swarm.update(c2=c.pso_c2, w=c.pso_w, boundary=c.pso_boundary)
     return pso_search(r.surrogate, r.low, r.high, seed=r.seed, **swarm).best_design
 
 
