@@ -203,10 +203,19 @@ def test_report_statistics(sweep: Path) -> None:
     assert comparison.p_all == pytest.approx(every)
     assert comparison.paper_p_value == PAPER_P_VALUES[HC][("c2", "random")]
     assert table.ordering == ["c2", "random"]
-    assert later < 0.05  # 3 and 2 seeds, far apart: the one case where "appears" is said
+    assert later < 0.05  # Welch's p at 3 and 2 seeds, far apart, but no exact rank test on
+    # 3 vs 2 seeds can go below 2 / C(5, 2) = 0.2: no "appears", and the sentence says why
+    exact = sps.mannwhitneyu([3.5, 4.5, 7.0], [0.5, 1.0], method="exact").pvalue
+    assert comparison.p_later_exact == pytest.approx(exact) == pytest.approx(0.2)
+    assert comparison.p_later_floor == pytest.approx(0.2) and comparison.underpowered
+    assert comparison.poi_later.point == 1.0  # every c2 seed above every random seed
     sentence = ordering_sentence(table)
-    assert "**The paper's ordering c2 > random appears**" in sentence
-    assert f"c2 vs random: c2 > random appears (p = {later:.4f})" in sentence
+    assert "**The paper's ordering c2 > random: same order, not significant**" in sentence
+    assert (
+        "c2 vs random: c2 > random on the means, too few seeds to test (3 vs 2: the exact "
+        "rank test cannot go below p = 0.2000)" in sentence
+    )
+    assert f"{later:.4f}" not in sentence  # Welch's p is not cited as evidence
     # seed 2 of random (partial) got 5.0 on its first design, c2 3.0: said, not hidden
     note = initial_note(table)
     assert "c2 and random start from the same initial designs" in note
@@ -217,21 +226,33 @@ def test_report_statistics(sweep: Path) -> None:
 
 
 def test_ordering_sentence_says_when_the_paper_ordering_does_not_appear(tmp_path: Path) -> None:
-    for seed in (0, 1):
-        for method, later in (("c2", 1.0), ("coadapt_tb", 3.0), ("random", 2.0)):
+    later = {  # five seeds a side: the exact test can reach 0.0079
+        "c2": [1.0, 1.1, 1.2, 1.3, 1.65],
+        "coadapt_tb": [3.0, 3.1, 3.2, 3.3, 3.65],
+        "random": [0.5, 1.0, 2.0, 3.5, 4.25],
+    }
+    for method, values in later.items():
+        for seed, value in enumerate(values):
             write_run(
                 run_dir_for(tmp_path, "", HC, method, seed), HC, method, seed,
-                [10.0, 10.0, later + seed, later],
+                [10.0, 10.0, value, value],
             )  # fmt: skip
     (table,) = build_report(tmp_path).tables
     sentence = ordering_sentence(table)
     assert "**The paper's ordering c2 > coadapt_tb > random does not appear**" in sentence
     assert "coadapt_tb (3.25) > random (2.25) > c2 (1.25)" in sentence
-    p = sps.ttest_ind([1.5, 1.0], [3.5, 3.0], equal_var=False).pvalue
-    assert p < 0.05  # c2's later means (1.5, 1.0) against coadapt_tb's (3.5, 3.0)
-    assert f"c2 vs coadapt_tb: reversed: coadapt_tb > c2, significant (p = {p:.4f})" in sentence
-    p = sps.ttest_ind([3.5, 3.0], [2.5, 2.0], equal_var=False).pvalue
-    assert f"coadapt_tb vs random: same order, not significant (p = {p:.4f})" in sentence
+    p = sps.ttest_ind(later["c2"], later["coadapt_tb"], equal_var=False).pvalue
+    assert p < 0.05  # every coadapt_tb seed above every c2 seed: exact p = 2 / 252
+    assert (
+        f"c2 vs coadapt_tb: reversed: coadapt_tb > c2, significant (p = {p:.3e}, exact 0.0079)"
+        in sentence
+    )
+    p = sps.ttest_ind(later["coadapt_tb"], later["random"], equal_var=False).pvalue
+    exact = sps.mannwhitneyu(later["coadapt_tb"], later["random"], method="exact").pvalue
+    assert (
+        f"coadapt_tb vs random: same order, not significant (p = {p:.4f}, exact {exact:.4f})"
+        in sentence
+    )
 
 
 def test_no_paper_ordering_for_an_env_the_paper_lacks(tmp_path: Path) -> None:
@@ -626,7 +647,7 @@ def test_the_headline_says_appears_only_at_p_below_0_05(tmp_path: Path) -> None:
     sentence = ordering_sentence(table)
     assert "appears" not in sentence
     assert sentence.startswith("**The paper's ordering c2 > random: same order, not significant**")
-    assert f"c2 vs random: same order, not significant (p = {p:.4f})" in sentence
+    assert "c2 vs random: c2 > random on the means, too few seeds to test (2 vs 2" in sentence
     write_report(tmp_path, plots=False)
     assert sentence in (tmp_path / "LEADERBOARD.md").read_text()
     # The reverse order, not significant either, is said as such.
@@ -636,8 +657,68 @@ def test_the_headline_says_appears_only_at_p_below_0_05(tmp_path: Path) -> None:
     (table,) = build_report(tmp_path).tables
     sentence = ordering_sentence(table)
     assert "**The paper's ordering c2 > random does not appear**" in sentence
-    p = sps.ttest_ind(later["c2"], [3.0, 3.5, 6.0, 6.0], equal_var=False).pvalue
-    assert f"c2 vs random: reversed order (random > c2), not significant (p = {p:.4f})" in sentence
+    assert "c2 vs random: random > c2 on the means, too few seeds to test (2 vs 4" in sentence
+
+
+def test_appears_needs_the_exact_test_too(tmp_path: Path) -> None:
+    # Five seeds a side: the exact test can reach 0.0079. c2 far above random on four seeds,
+    # below it on one: Welch's p < 0.05, the exact Mann-Whitney p (U = 20 of 25) is not.
+    later = {"c2": [10.0, 11.0, 12.0, 13.0, 2.9], "random": [3.0, 3.1, 3.2, 3.3, 3.4]}
+    for method, values in later.items():
+        for seed, value in enumerate(values):
+            write_run(run_dir_for(tmp_path, "", HC, method, seed), HC, method, seed,
+                      [1.0, 1.0, value, value])  # fmt: skip
+    (table,) = build_report(tmp_path).tables
+    welch = sps.ttest_ind(later["c2"], later["random"], equal_var=False).pvalue
+    exact = sps.mannwhitneyu(later["c2"], later["random"], method="exact").pvalue
+    assert welch < 0.05 < exact
+    (pair,) = table.ordering_checks[0].pairs
+    assert pair.p_exact == pytest.approx(exact) and not pair.significant
+    sentence = ordering_sentence(table)
+    assert "**The paper's ordering c2 > random: same order, not significant**" in sentence
+    assert f"(p = {welch:.4f}, exact {exact:.4f})" in sentence
+    assert pair.poi.point == pytest.approx(20 / 25) and pair.poi.low < 0.8 < pair.poi.high
+    # All five above: both tests below 0.05, the ordering appears.
+    import shutil
+
+    shutil.rmtree(run_dir_for(tmp_path, "", HC, "c2", 4))
+    write_run(run_dir_for(tmp_path, "", HC, "c2", 4), HC, "c2", 4, [1.0, 1.0, 9.0, 9.0])
+    (table,) = build_report(tmp_path).tables
+    assert "**The paper's ordering c2 > random appears**" in ordering_sentence(table)
+    (comparison,) = table.comparisons
+    assert comparison.p_later_exact == pytest.approx(2 / 252) and not comparison.underpowered
+
+
+def test_normalised_scores_random_zero_best_one(tmp_path: Path) -> None:
+    # Two robots; on each random = 0 and the best method = 1, whatever the reward scale.
+    ant = "C2Ant-v0"
+    later = {
+        (HC, "c2"): [4.0, 6.0],
+        (HC, "random"): [1.0, 1.0],
+        (HC, "coadapt_tb"): [2.0, 3.0],
+        (ant, "c2"): [100.0, 100.0],
+        (ant, "random"): [200.0, 300.0],
+        (ant, "coadapt_tb"): [1000.0, 1100.0],
+    }
+    for (env_id, method), values in later.items():
+        for seed, value in enumerate(values):
+            write_run(run_dir_for(tmp_path, "", env_id, method, seed), env_id, method, seed,
+                      [1.0, 1.0, value, value])  # fmt: skip
+    report = build_report(tmp_path)
+    view = report.normalised
+    hc, an = (next(t.slug for t in report.tables if t.env_id == e) for e in (HC, ant))
+    assert view.scale[hc] == (1.0, 5.0, "c2") and view.scale[an] == (250.0, 1050.0, "coadapt_tb")
+    assert view.per_table[hc]["c2"].mean == pytest.approx(1.0)
+    assert view.per_table[hc]["random"].mean == pytest.approx(0.0)
+    assert view.per_table[hc]["coadapt_tb"].mean == pytest.approx(1.5 / 4)
+    assert view.per_table[an]["c2"].mean == pytest.approx(-150 / 800)
+    assert view.robots["c2"] == 2 and not view.ill_conditioned
+    pooled = [0.75, 1.25, -150 / 800, -150 / 800]  # c2's four normalised seed scores
+    assert view.aggregate["c2"].point == pytest.approx(sps.trim_mean(pooled, 0.25))
+    write_report(tmp_path, plots=False)
+    text = (tmp_path / "LEADERBOARD.md").read_text()
+    assert "## Normalised scores across robots" in text
+    assert f"| {HC} (1 = c2) |" in text and f"| {ant} (1 = coadapt_tb) |" in text
 
 
 def test_the_iteration_table_shows_every_iteration_its_mean_uses(tmp_path: Path) -> None:
@@ -703,34 +784,31 @@ def test_all_five_methods_beside_the_paper(tmp_path: Path) -> None:
         assert f"| {name} (`{method}`), paper |" in md
         assert f"| {name} (`{method}`), ours (n=3) | {level + 11:.2f} ± 10.00 |" in md  # #2
         assert f"| {level + 20:.2f} ± 10.00 |\n" in md  # the Mean over #2..#20
-    later = {m: [level + 10 * s + 10.5 for s in range(3)] for m, level in FIVE.items()}
-
-    def p(a: str, b: str) -> str:
-        return f"{sps.ttest_ind(later[a], later[b], equal_var=False).pvalue:.4f}"
-
+    few = "too few seeds to test (3 vs 3: the exact rank test cannot go below p = 0.1000)"
     pairs = [(c.a, c.b) for c in table.paper_pairs]  # the paper's better one first
     assert pairs == [("coadapt_tp", "coadapt_sp"), ("coadapt_tb", "coadapt_tp"),
                      ("c2", "coadapt_tb"), ("c2", "random")]  # fmt: skip
-    # The paper's SP-vs-TP check: it found no difference, nor do we.
+    # Three seeds a side: whatever Welch's p, no exact rank test can reach 0.05 (issue 46).
     assert (
         "- Coadapt_SP vs Coadapt_TP: the paper finds no significant difference (p = 0.1968); "
         "ours on the later iterations coadapt_tp 121.50 (3 seeds) vs coadapt_sp 120.50 (3 "
-        f"seeds): no significant difference, as in the paper (p = {p('coadapt_tp', 'coadapt_sp')})."
+        f"seeds): coadapt_tp > coadapt_sp on the means, {few}."
     ) in md
     assert (
         "- Coadapt_TP vs Coadapt_TB: the paper finds coadapt_tb > coadapt_tp (p = 6.140e-04); "
         "ours on the later iterations coadapt_tb 220.50 (3 seeds) vs coadapt_tp 121.50 (3 "
-        "seeds): coadapt_tb > coadapt_tp appears (p = "
+        f"seeds): coadapt_tb > coadapt_tp on the means, {few}."
     ) in md
     assert "- Coadapt_TB vs Proposed method: the paper finds c2 > coadapt_tb (p = 0.0021);" in md
-    assert "reversed: coadapt_tb > c2, significant (p = " in md
+    assert f"coadapt_tb > c2 on the means, {few}" in md
+    assert "significant (p = " not in md
     # The ordering headline: the whole chain, each pair in the paper's words.
     sentence = ordering_sentence(table)
     assert sentence.startswith(
         "**The paper's ordering c2 > coadapt_tb > coadapt_tp > coadapt_sp > random does not "
         "appear**"
     )
-    assert "coadapt_tp vs coadapt_sp: no significant difference, as in the paper" in sentence
+    assert f"coadapt_tp vs coadapt_sp: coadapt_tp > coadapt_sp on the means, {few}" in sentence
     # The comparison table has the paper's four pairs, with the initial iterations' p too.
     assert [(c.a, c.b) for c in table.comparisons] == list(PAPER_COMPARISONS)
     initial = {m: [level + 10 * s + 0.5 for s in range(3)] for m, level in FIVE.items()}
@@ -866,7 +944,7 @@ def test_a_malformed_probe_is_a_problem_and_its_run_leaves_the_probe_table(tmp_p
 def test_beta_over_initial_and_later_designs_per_arm(tmp_path: Path) -> None:
     write_experiment(
         tmp_path,
-        {"name": "arms", "profile": "smoke", "envs": [HC], "seeds": 2,
+        {"name": "arms", "profile": "smoke", "envs": [HC], "seeds": 4,
          "groups": {"base": {"methods": ["c2"]},
                     "official": {"methods": ["c2"], "reference_group": "base",
                                  "overrides": {"beta_rule": "official"}}}},
@@ -904,12 +982,13 @@ def test_a_control_arm_is_checked_against_the_paper_among_its_own_methods(
     # compared with the paper as `old/c2` vs `old/random`, beside the group's own pair.
     write_experiment(
         tmp_path,
-        {"name": "arms", "profile": "smoke", "envs": [HC], "seeds": 2,
+        {"name": "arms", "profile": "smoke", "envs": [HC], "seeds": 4,
          "groups": {"new": {"methods": ["c2", "random"]},
                     "old": {"methods": ["c2", "random"], "reference_group": "new"}}},
     )  # fmt: skip
-    later = {("new", "c2"): [9.0, 10.0], ("new", "random"): [1.0, 2.0],
-             ("old", "c2"): [3.0, 5.0], ("old", "random"): [4.0, 4.5]}  # fmt: skip
+    later = {("new", "c2"): [9.0, 10.0, 9.5, 10.5], ("new", "random"): [1.0, 2.0, 1.5, 2.5],
+             ("old", "c2"): [3.0, 5.0, 3.5, 4.5],
+             ("old", "random"): [4.0, 4.5, 4.2, 4.3]}  # fmt: skip
     for (group, method), values in later.items():
         for seed, value in enumerate(values):
             write_run(run_dir_for(tmp_path, group, HC, method, seed), HC, method, seed,
@@ -924,20 +1003,23 @@ def test_a_control_arm_is_checked_against_the_paper_among_its_own_methods(
     p_old = sps.ttest_ind(later[("old", "c2")], later[("old", "random")], equal_var=False).pvalue
     sentence = ordering_sentence(table)
     assert "**The paper's ordering c2 > random appears** " in sentence
-    assert f"c2 vs random: c2 > random appears (p = {p_new:.4f})" in sentence
+    assert f"c2 vs random: c2 > random appears (p = {p_new:.3e}, exact 0.0286)" in sentence
     assert (
         "Control arm `old`: **The paper's ordering old/c2 > old/random does not appear**"
         in sentence
     )
-    assert f"reversed order (old/random > old/c2), not significant (p = {p_old:.4f})" in sentence
+    assert (
+        f"reversed order (old/random > old/c2), not significant (p = {p_old:.4f}, exact "
+        in sentence
+    )
     comparisons = {(c.a, c.b): c.paper_p_value for c in table.comparisons}
     assert comparisons[("c2", "random")] == comparisons[("old/c2", "old/random")] is not None
     assert comparisons[("old/c2", "c2")] is None  # across arms the paper's p does not apply
     write_report(tmp_path, plots=False)
     md = (tmp_path / "LEADERBOARD.md").read_text()
-    assert "| Proposed method (`c2`), ours (n=2) |" in md
-    assert "| Proposed method (`old/c2`), ours (n=2) |" in md
-    assert "old/c2 4.00 (2 seeds) vs old/random 4.25 (2 seeds): reversed order" in md
+    assert "| Proposed method (`c2`), ours (n=4) |" in md
+    assert "| Proposed method (`old/c2`), ours (n=4) |" in md
+    assert "old/c2 4.00 (4 seeds) vs old/random 4.25 (4 seeds): reversed order" in md
 
 
 # ----------------------------------------------------------------------------- committed reports
@@ -968,7 +1050,7 @@ def test_a_pair_the_paper_found_no_difference_in_claims_no_order(tmp_path: Path)
     levels = {"coadapt_sp": 101.0, "coadapt_tp": 100.0, "coadapt_tb": 300.0, "c2": 400.0,
               "random": 0.0}  # fmt: skip
     for method, level in levels.items():
-        for seed in range(3):
+        for seed in range(5):  # 5 a side: the exact test can reach 0.0079
             write_run(tmp_path / f"{method}{seed}", HC, method, seed,
                       [level + 10 * seed + i for i in range(6)])  # fmt: skip
     (table,) = build_report(tmp_path).tables
@@ -990,4 +1072,9 @@ def test_a_pair_with_one_seed_a_side_gets_no_verdict():
     one = PairCheck("coadapt_sp", "coadapt_tp", 3530.4, 3926.8, 1, 1, None, paper_p=0.1968)
     assert pair_verdict(one) == "not tested yet (coadapt_tp > coadapt_sp on the means; p = n/a)"
     two = dataclasses.replace(one, n_a=2, n_b=2, p=0.4)
-    assert pair_verdict(two) == "no significant difference, as in the paper (p = 0.4000)"
+    assert pair_verdict(two) == (
+        "coadapt_tp > coadapt_sp on the means, too few seeds to test (2 vs 2: the exact rank "
+        "test cannot go below p = 0.3333)"
+    )
+    five = dataclasses.replace(one, n_a=5, n_b=5, p=0.4)
+    assert pair_verdict(five) == "no significant difference, as in the paper (p = 0.4000)"

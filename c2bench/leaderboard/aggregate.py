@@ -78,8 +78,13 @@ from c2bench.leaderboard.reading import (
 )
 from c2bench.leaderboard.stats import (
     Interval,
+    can_reach,
     iqm,
+    mannwhitney_pvalue,
     mean_std,
+    normalised,
+    probability_of_improvement,
+    smallest_exact_p,
     spearman,
     stratified_bootstrap_ci,
     welch_pvalue,
@@ -139,7 +144,9 @@ class MethodStats:
 
 @dataclass
 class Comparison:
-    """Welch p-values between two methods (later, all and initial iterations), and the paper's."""
+    """Welch p-values between two methods (later, all and initial iterations), and the paper's;
+    on the later iterations also the exact Mann-Whitney p, the smallest p that test can give
+    at these seeds, and the probability of improvement P(a > b) with its interval."""
 
     a: str
     b: str
@@ -147,6 +154,14 @@ class Comparison:
     p_all: float | None
     paper_p_value: float | None
     p_initial: float | None = None
+    p_later_exact: float | None = None
+    p_later_floor: float | None = None
+    poi_later: Interval | None = None
+
+    @property
+    def underpowered(self) -> bool:
+        """Too few seeds for the exact test to reach p < :data:`SIGNIFICANT`."""
+        return self.p_later_floor is not None and self.p_later_floor >= SIGNIFICANT
 
 
 @dataclass
@@ -163,6 +178,8 @@ class PairCheck:
     n_b: int
     p: float | None
     paper_p: float | None = None
+    p_exact: float | None = None  # the exact Mann-Whitney test's
+    poi: Interval | None = None  # P(a > b), with its bootstrap interval
 
     @property
     def same_order(self) -> bool:
@@ -170,9 +187,17 @@ class PairCheck:
         return self.mean_a > self.mean_b
 
     @property
+    def underpowered(self) -> bool:
+        """So few seeds that the exact rank test cannot reach p < :data:`SIGNIFICANT`
+        (3 vs 3: 0.10 at best), whatever Welch's p says."""
+        return not can_reach(self.n_a, self.n_b, SIGNIFICANT)
+
+    @property
     def significant(self) -> bool:
-        """Our difference is significant (p < :data:`SIGNIFICANT`)."""
-        return self.p is not None and self.p < SIGNIFICANT
+        """Our difference is significant: Welch's p < :data:`SIGNIFICANT` and the exact
+        Mann-Whitney p too (so never at an n where the exact test cannot reach it)."""
+        exact = self.p_exact is None or self.p_exact < SIGNIFICANT
+        return self.p is not None and self.p < SIGNIFICANT and exact and not self.underpowered
 
     @property
     def appears(self) -> bool:
@@ -276,6 +301,13 @@ class ProbeStats:
     positive: float | None  # share of (seed, iteration) with rho > 0
     n_designs: int  # probe designs per iteration (the largest)
     seconds: float | None = None  # mean wall time of the probe per iteration, where recorded
+    # seed -> mean over its iterations of Spearman(mean design scale, zero-shot return): what
+    # ranking the probe designs by overall size alone gives, the baseline of the surrogate's
+    seed_size_rho: dict[int, float] = field(default_factory=dict)
+
+    @property
+    def mean_size_rho(self) -> Cell | None:
+        return cell(list(self.seed_size_rho.values()))
 
     @property
     def mean_rho(self) -> Cell | None:
@@ -363,6 +395,22 @@ class Table:
 
 
 @dataclass
+class NormalisedScores:
+    """Later-iteration scores normalised per robot (one table each): 0 is the mean of the
+    table's ``random`` method, 1 the mean of its best method; per method one aggregate over
+    robots, the IQM of the pooled per-seed scores with a bootstrap stratified by robot."""
+
+    tables: dict[str, str]  # slug -> title of each table normalised
+    scale: dict[str, tuple[float, float, str]]  # slug -> (zero, one, best method)
+    per_table: dict[str, dict[str, Cell]]  # slug -> method -> over seeds
+    aggregate: dict[str, Interval]  # method (the groups' own) -> IQM [CI] over robots
+    robots: dict[str, int]  # method -> how many tables the aggregate pools
+    # slugs where best - random is below the std of random's per-seed means: a scale that
+    # seed noise alone could set, so the normalised numbers there are not to be read
+    ill_conditioned: set[str] = field(default_factory=set)
+
+
+@dataclass
 class Report:
     """The whole leaderboard."""
 
@@ -375,6 +423,7 @@ class Report:
     tables: list[Table]
     missing: list[str]  # labels of planned runs with no usable run directory
     groups: dict[str, str] = field(default_factory=dict)  # group -> description
+    normalised: NormalisedScores | None = None
 
 
 # ----------------------------------------------------------------------------- per method
@@ -442,6 +491,8 @@ def pair_check(env_id: str, a: str, b: str, per_seed: dict[str, dict[int, float]
         n_b=len(y),
         p=welch_pvalue(x, y),
         paper_p=_arm_paper_p(env_id, a, b),
+        p_exact=mannwhitney_pvalue(x, y),
+        poi=probability_of_improvement(x, y),
     )
 
 
@@ -614,19 +665,36 @@ def beta_stats(methods: dict[str, MethodStats]) -> dict[str, BetaStats]:
 
 
 # ----------------------------------------------------------------------------- surrogate probe
-def _probe_iteration(designs: list[dict[str, Any]]) -> tuple[float | None, float | None]:
-    """Spearman(score, zero-shot return) and mean(score - discounted return) of one record's
-    probe designs (those with finite values)."""
+def _mean_scale(design: dict[str, Any]) -> float | None:
+    """The mean of a probe design's coordinates (its overall size); ``None`` without one."""
+    morph = design.get("morph")
+    if not isinstance(morph, list) or not morph or not all(finite(v) for v in morph):
+        return None
+    return float(np.mean(morph))
+
+
+def _probe_iteration(
+    designs: list[dict[str, Any]],
+) -> tuple[float | None, float | None, float | None]:
+    """Spearman(score, zero-shot return), mean(score - discounted return) and
+    Spearman(mean design scale, zero-shot return) of one record's probe designs (those with
+    finite values)."""
     keys = ("score", "return", "discounted_return")
     rows = [
         [float(d[k]) for k in keys]
         for d in designs
         if isinstance(d, dict) and all(finite(d.get(k)) for k in keys)
     ]
+    sized = [
+        (_mean_scale(d), float(d["return"]))
+        for d in designs
+        if isinstance(d, dict) and finite(d.get("return")) and _mean_scale(d) is not None
+    ]
+    size_rho = spearman(*np.array(sized).T) if len(sized) > 1 else None
     if not rows:
-        return None, None
+        return None, None, size_rho
     score, ret, discounted = np.array(rows).T
-    return spearman(score, ret), float(np.mean(score - discounted))
+    return spearman(score, ret), float(np.mean(score - discounted)), size_rho
 
 
 def probe_stats(
@@ -638,13 +706,14 @@ def probe_stats(
     for m, s in methods.items():
         rho: dict[int, dict[int, float]] = defaultdict(dict)
         over: dict[int, dict[int, float]] = defaultdict(dict)
+        size: dict[int, dict[int, float]] = defaultdict(dict)
         n_designs, seconds = 0, []
         for run in s.runs:
             for record in probes.get(run.run_dir, []):
                 iteration = record.get("iteration")
                 if not isinstance(iteration, int) or isinstance(iteration, bool):
                     continue  # read_probe vouches for "designs" only
-                r, o = _probe_iteration(record["designs"])
+                r, o, z = _probe_iteration(record["designs"])
                 n_designs = max(n_designs, len(record["designs"]))
                 if finite(record.get("seconds")):
                     seconds.append(float(record["seconds"]))
@@ -652,6 +721,8 @@ def probe_stats(
                     rho[iteration][run.seed] = r
                 if o is not None:
                     over[iteration][run.seed] = o
+                if z is not None:
+                    size[iteration][run.seed] = z
         if not rho and not over:
             continue
 
@@ -672,6 +743,7 @@ def probe_stats(
             positive=float(np.mean(np.array(every) > 0)) if every else None,
             n_designs=n_designs,
             seconds=_mean_or_none(seconds),
+            seed_size_rho=by_seed(size),
         )
     return out
 
@@ -835,6 +907,18 @@ def _welch(a: dict[int, float], b: dict[int, float]) -> float | None:
     return welch_pvalue(list(a.values()), list(b.values()))
 
 
+def _later_ranks(a: dict[int, float], b: dict[int, float]) -> dict[str, Any]:
+    """The rank statistics of a :class:`Comparison` on the later per-seed means."""
+    x, y = list(a.values()), list(b.values())
+    if not x or not y:
+        return {}
+    return {
+        "p_later_exact": mannwhitney_pvalue(x, y),
+        "p_later_floor": smallest_exact_p(len(x), len(y)),
+        "poi_later": probability_of_improvement(x, y),
+    }
+
+
 def build_table(
     group: str,
     env_id: str,
@@ -861,6 +945,7 @@ def build_table(
             p_all=_welch(methods[a].seed_means, methods[b].seed_means),
             paper_p_value=None if ablation else _arm_paper_p(env_id, a, b),
             p_initial=_welch(methods[a].initial_means, methods[b].initial_means),
+            **_later_ranks(methods[a].later_means, methods[b].later_means),
         )
         for a, b in pairs
         if a in methods and b in methods
@@ -891,6 +976,38 @@ def build_table(
         probe_comparisons=probe_comparisons(env_id, probe),
         variant=variant,
     )
+
+
+def normalised_scores(tables: list[Table]) -> NormalisedScores | None:
+    """The per-robot normalised scores of every table of the paper's protocol (no ablation)
+    whose ``random`` method has later iterations; ``None`` where there is none. The best
+    method (score 1) is the best of the group's own methods, not of its control arms."""
+    out = NormalisedScores({}, {}, {}, {}, {})
+    pooled: dict[str, list[np.ndarray]] = defaultdict(list)
+    for table in tables:
+        later = {m: s for m, s in table.methods.items() if s.later is not None}
+        if table.ablation is not None or "random" not in later or len(later) < 2:
+            continue
+        own = [m for m in later if not arm_of(m)[0]]
+        best = max(own, key=lambda m: later[m].later.mean)
+        zero, one = later["random"].later.mean, later[best].later.mean
+        if normalised([0.0], zero, one) is None:
+            continue
+        if one - zero < (later["random"].later.std or 0.0):
+            out.ill_conditioned.add(table.slug)
+        out.tables[table.slug], out.scale[table.slug] = table.title, (zero, one, best)
+        out.per_table[table.slug] = {}
+        for m, s in later.items():
+            scores = normalised(list(s.later_means.values()), zero, one)
+            out.per_table[table.slug][m] = cell(list(scores))
+            if not arm_of(m)[0]:
+                pooled[m].append(scores)
+    if not out.tables:
+        return None
+    for m, strata in pooled.items():
+        out.aggregate[m] = stratified_bootstrap_ci(strata, iqm)
+        out.robots[m] = len(strata)
+    return out
 
 
 def control_arms(groups: dict[str, Group]) -> dict[str, list[Group]]:
@@ -984,6 +1101,7 @@ def build_report(root: Path, complete_only: bool = False) -> Report:
         tables=tables,
         missing=missing,
         groups={g.name: g.description for g in groups.values() if g.name},
+        normalised=normalised_scores(tables),
     )
 
 

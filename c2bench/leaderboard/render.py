@@ -4,12 +4,15 @@ numbers :mod:`~c2bench.leaderboard.aggregate` computed (the figures are
 :mod:`~c2bench.leaderboard.plots`'s, passed in as paths).
 
 The headlines are worded by one rule (:func:`pair_verdict`): a pair of the paper's ordering
-"appears" only where our seeds put it in the paper's order and Welch's test gives p < 0.05;
-otherwise it is "same order, not significant" or "reversed", with its p-value.
+"appears" only where our seeds put it in the paper's order and both Welch's test and the exact
+Mann-Whitney test give p < 0.05; otherwise it is "same order, not significant" or "reversed",
+with its p-values, and where so few seeds ran that the exact test cannot go below 0.05 the
+verdict says that instead of reading anything into the p-values.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import Any
@@ -41,7 +44,7 @@ from c2bench.leaderboard.paper_table import (
     PAPER_TABLE,
     paper_ordering,
 )
-from c2bench.leaderboard.stats import count, format_p
+from c2bench.leaderboard.stats import Interval, count, format_p, smallest_exact_p
 
 STATISTICS_NOTE = (
     "Design iterations are 0-based, as in `designs.jsonl`; the paper's `#k` is our iteration "
@@ -58,9 +61,28 @@ STATISTICS_NOTE = (
     "reproduced exactly by a Student t-test on the ten column means of its table, i.e. it "
     "treats design iterations as independent samples; they are not comparable to ours. "
     "Budget-matched: each seed's best evaluation return so far once it has used that many env "
-    "steps, mean over the seeds that got that far. A pair of the paper's ordering *appears* "
-    "only where our seeds put it in the paper's order at p < 0.05; otherwise it is said to be "
-    "in the same order but not significant, or reversed."
+    "steps, mean over the seeds that got that far. Beside Welch's p: the exact two-sided "
+    'Mann-Whitney test on the same per-seed means (`scipy.stats.mannwhitneyu(method="exact")`'
+    "), which at n vs m seeds cannot go below 2 / C(n + m, n) (0.10 at 3 vs 3, 0.029 at 4 vs 4, "
+    "0.0079 at 5 vs 5), and the probability of improvement `P(a > b)` (rliable's: the share of "
+    "seed pairs where a's later mean beats b's, ties a half) with a 95 % percentile interval "
+    "from a bootstrap over each method's seeds (2,000 replicates). A pair of the paper's "
+    "ordering *appears* only where our seeds put it in the paper's order with both Welch's and "
+    "the exact test at p < 0.05; otherwise it is said to be in the same order but not "
+    "significant, or reversed; where the exact test cannot reach 0.05 at that many seeds, the "
+    "verdict says so instead of citing the p-value as evidence."
+)
+
+NORMALISED_NOTE = (
+    "Each seed's mean over its later design iterations, normalised per robot (per table): 0 is "
+    "the mean of the table's `random` method (the same initial designs, then uniformly random "
+    "designs), 1 the mean of the table's best method (of the group's own; named in the "
+    "header). *ill-conditioned*: the best method's mean is less than one std of random's "
+    "per-seed means above random's, so seed noise sets the scale and those numbers (and the "
+    "aggregate over them) say little. Per robot: mean ± "
+    "std over seeds; across robots: the IQM of every seed's normalised score of the method over "
+    "the robots it ran on, with a 95 % percentile CI from a bootstrap stratified by robot "
+    "(10,000 replicates); control arms (`ARM/METHOD`) are normalised but not pooled."
 )
 
 PROBE_NOTE = (
@@ -88,6 +110,9 @@ def describe_budget(runs: list[RunRecord]) -> str:
         f"individual + {c.get('pop_updates_per_episode', '?')} population updates per episode, "
         f"{c.get('eval_episodes', '?')} evaluation episode(s) per design"
     )
+    rule = c.get("initial_design_rule", "default_then_uniform")  # what the runs before it did
+    listed = len(c.get("initial_designs") or [])
+    text += f"; initial designs: rule `{rule}`" + (f" ({listed} listed first)" if listed else "")
     if c.get("design_sequence"):
         text += f"; the later designs from a fixed sequence of {len(c['design_sequence'])}"
     if c.get("env_kwargs"):
@@ -109,12 +134,27 @@ def settings_lines(table: Table) -> list[str]:
     ]
 
 
+def _p_text(c: PairCheck) -> str:
+    """Welch's p and, where computed, the exact test's: ``"0.0125, exact 0.0079"``."""
+    return format_p(c.p) + ("" if c.p_exact is None else f", exact {format_p(c.p_exact)}")
+
+
+def underpowered_text(n_a: int, n_b: int) -> str:
+    """What a comparison of so few seeds can say."""
+    return (
+        f"too few seeds to test ({n_a} vs {n_b}: the exact rank test cannot go below "
+        f"p = {format_p(smallest_exact_p(n_a, n_b))})"
+    )
+
+
 def pair_verdict(c: PairCheck) -> str:
     """Our result on one pair, worded against the paper's (``c.a`` is the paper's better)."""
-    p = format_p(c.p)
+    p = _p_text(c)
+    order = f"{c.a} > {c.b}" if c.same_order else f"{c.b} > {c.a}"
     if c.p is None:  # Welch's test needs two seeds a side: no verdict either way yet
-        order = f"{c.a} > {c.b}" if c.same_order else f"{c.b} > {c.a}"
         return f"not tested yet ({order} on the means; p = n/a)"
+    if c.underpowered:
+        return f"{order} on the means, {underpowered_text(c.n_a, c.n_b)}"
     if c.paper_differs is False:  # the paper's own test found no difference
         if c.significant:
             high, low = (c.a, c.b) if c.same_order else (c.b, c.a)
@@ -161,8 +201,8 @@ def _ordering_check_sentence(table: Table, check: OrderingCheck) -> str:
     significant = sum(c.significant for c in check.pairs)
     return (
         f"{head} on the later (optimized) design iterations: we get {observed}. Pair by pair "
-        f"(Welch's t-test over seeds: {seeds}): {pairs}; {significant} of {len(check.pairs)} "
-        f"pairs differ at p < {SIGNIFICANT}."
+        f"(Welch's t-test and the exact Mann-Whitney test over seeds: {seeds}): {pairs}; "
+        f"{significant} of {len(check.pairs)} pairs differ at p < {SIGNIFICANT}."
     )
 
 
@@ -331,6 +371,17 @@ def _drop_empty(header: list[str], rows: list[list[str]], optional: str) -> list
     return _table(header, rows)
 
 
+def _interval(i: Interval | None, digits: int = 2) -> str:
+    return "–" if i is None else f"{i.point:.{digits}f} [{i.low:.{digits}f}, {i.high:.{digits}f}]"
+
+
+def _exact(p: float | None, floor: float | None) -> str:
+    """The exact test's p, or that it cannot reach 0.05 at these seeds."""
+    if floor is not None and floor >= SIGNIFICANT:
+        return f"n too small (≥ {format_p(floor)})"
+    return format_p(p)
+
+
 def _comparison_table(table: Table) -> list[str]:
     rows = [
         [
@@ -338,14 +389,17 @@ def _comparison_table(table: Table) -> list[str]:
             _fmt(table.methods[c.a].later),
             _fmt(table.methods[c.b].later),
             format_p(c.p_later),
+            _exact(c.p_later_exact, c.p_later_floor),
+            _interval(c.poi_later),
             format_p(c.p_initial),
             format_p(c.p_all),
             format_p(c.paper_p_value),
         ]
         for c in table.comparisons
     ]
-    header = ["Pair", "later a", "later b", "p later (Welch)", "p initial (Welch)",
-              "p all (Welch)", "p (paper)"]  # fmt: skip
+    header = ["Pair", "later a", "later b", "p later (Welch)", "p later (exact MW)",
+              "P(a > b) later [95% CI]", "p initial (Welch)", "p all (Welch)",
+              "p (paper)"]  # fmt: skip
     return _drop_empty(header, rows, "p initial (Welch)")
 
 
@@ -409,15 +463,23 @@ def _probe_section(table: Table) -> list[str]:
             str(n_seeds[m]),
             str(p.n_designs),
             _fmt(p.mean_rho),
+            _fmt(p.mean_size_rho),
             "–" if p.positive is None else f"{100 * p.positive:.0f} %",
             _fmt(p.mean_overestimation),
             _number(p.seconds, 1),
         ]
         for m, p in probes.items()
     ]
-    summary = ["Method", "seeds", "probe designs", "mean Spearman", "rho > 0",
-               "mean overestimation", "probe s / iteration"]  # fmt: skip
+    summary = ["Method", "seeds", "probe designs", "mean Spearman", "size alone: Spearman",
+               "rho > 0", "mean overestimation", "probe s / iteration"]  # fmt: skip
     lines += ["", *_drop_empty(summary, rows, "probe s / iteration"), ""]
+    lines += [
+        "`size alone`: the Spearman correlation of ranking the same probe designs by their "
+        "mean scale (the mean of the design's coordinates) alone against the same zero-shot "
+        "returns, per seed mean over iterations: what the surrogate adds is its Spearman "
+        "beyond this one.",
+        "",
+    ]
     if table.probe_comparisons:
         tests = "; ".join(
             f"{c.a} ({c.mean_a:.2f}, {count(c.n_a, 'seed')}) vs "
@@ -633,6 +695,8 @@ def render_markdown(report: Report, images: dict[str, list[Path]] | None = None)
                 lines += [f"## Group `{table.group}`" + (f": {about}" if about else ""), ""]
             level = "###"
         lines += _table_section(report, table, images.get(table.slug, []), level)
+    if report.normalised is not None:
+        lines += _normalised_section(report)
     lines += ["## Runs", ""]
     rows = [
         [
@@ -659,6 +723,36 @@ def render_markdown(report: Report, images: dict[str, list[Path]] | None = None)
     return "\n".join(lines) + "\n"
 
 
+def _normalised_section(report: Report) -> list[str]:
+    view = report.normalised
+    slugs = list(view.tables)
+    methods = list(dict.fromkeys(m for slug in slugs for m in view.per_table[slug]))
+
+    def title(slug: str) -> str:
+        flag = "; ill-conditioned" if slug in view.ill_conditioned else ""
+        return f"{view.tables[slug]} (1 = {view.scale[slug][2]}{flag})"
+
+    header = ["Method", *(title(s) for s in slugs)]
+    header += ["robots", "IQM across robots [95% CI]"]
+    rows = [
+        [
+            m,
+            *(_fmt(view.per_table[s].get(m)) for s in slugs),
+            str(view.robots.get(m, "–")),
+            _interval(view.aggregate.get(m)),
+        ]
+        for m in methods
+    ]
+    return [
+        "## Normalised scores across robots",
+        "",
+        NORMALISED_NOTE,
+        "",
+        *_table(header, rows),
+        "",
+    ]
+
+
 # ----------------------------------------------------------------------------- machine-readable
 def _cell_dict(c: Cell | None) -> dict[str, Any] | None:
     return None if c is None else vars(c)
@@ -669,7 +763,8 @@ def _seeds(values: dict[int, float]) -> dict[str, float]:
 
 
 def _pair_dict(c: PairCheck) -> dict[str, Any]:
-    return {**vars(c), "same_order": c.same_order, "appears": c.appears}
+    extra = {"underpowered": c.underpowered}
+    return {**dataclasses.asdict(c), "same_order": c.same_order, "appears": c.appears, **extra}
 
 
 def report_to_dict(report: Report) -> dict[str, Any]:
@@ -701,7 +796,9 @@ def report_to_dict(report: Report) -> dict[str, Any]:
             "budget": describe_budget(t.runs),
             "columns": t.columns,
             "methods": {m: stats_dict(s) for m, s in t.methods.items()},
-            "comparisons": [vars(c) for c in t.comparisons],
+            "comparisons": [
+                {**dataclasses.asdict(c), "underpowered": c.underpowered} for c in t.comparisons
+            ],
             "ordering": t.ordering,
             "paper_ordering": paper_ordering(t.env_id),
             "ordering_sentence": ordering_sentence(t),
@@ -734,6 +831,7 @@ def report_to_dict(report: Report) -> dict[str, Any]:
                         "spearman": {str(i): _seeds(v) for i, v in p.rho.items()},
                         "overestimation": {str(i): _seeds(v) for i, v in p.overestimation.items()},
                         "seed_spearman": _seeds(p.seed_rho),
+                        "seed_size_spearman": _seeds(p.seed_size_rho),
                         "seed_overestimation": _seeds(p.seed_overestimation),
                         "share_positive": p.positive,
                         "seconds_per_iteration": p.seconds,
@@ -789,6 +887,23 @@ def report_to_dict(report: Report) -> dict[str, Any]:
             for r in report.runs
         ],
         "missing_runs": report.missing,
+        "normalised": None
+        if report.normalised is None
+        else {
+            "note": NORMALISED_NOTE,
+            "tables": report.normalised.tables,
+            "scale": {
+                slug: {"zero": z, "one": o, "best": b}
+                for slug, (z, o, b) in report.normalised.scale.items()
+            },
+            "per_table": {
+                slug: {m: _cell_dict(c) for m, c in cells.items()}
+                for slug, cells in report.normalised.per_table.items()
+            },
+            "aggregate": {m: vars(i) for m, i in report.normalised.aggregate.items()},
+            "robots": report.normalised.robots,
+            "ill_conditioned": sorted(report.normalised.ill_conditioned),
+        },
         "paper": {
             "budget": PAPER_BUDGET,
             "iterations": list(PAPER_ITERATIONS),
