@@ -76,6 +76,7 @@ from c2bench.leaderboard.reading import (
     read_experiment,
     read_runs,
 )
+from c2bench.leaderboard.retrain import read_retrains
 from c2bench.leaderboard.stats import (
     Interval,
     can_reach,
@@ -365,6 +366,21 @@ class AblationStats:
 
 
 @dataclass
+class RetrainStats:
+    """Design quality by retraining (:mod:`~c2bench.leaderboard.retrain`): per method, each
+    run's chosen design trained from scratch on one schedule (the mean over its training
+    seeds), and the robot's references on the same schedule."""
+
+    methods: dict[str, dict[int, float]]  # method -> seed -> retrained return of its choice
+    run_returns: dict[str, dict[int, float]]  # method -> seed -> the run's own eval of it
+    default: list[float]  # the default design, one per training seed
+    random: dict[str, float]  # "random-K" -> mean over training seeds
+    schedule: dict[str, Any] | None  # the schedule the entries share (None: they differ)
+    vs_default: dict[str, Interval | None] = field(default_factory=dict)  # P(choice > default)
+    vs_random: dict[str, Interval | None] = field(default_factory=dict)  # P(choice > random)
+
+
+@dataclass
 class Table:
     """Everything the leaderboard says about the runs of one group and env at one budget."""
 
@@ -388,6 +404,7 @@ class Table:
     probes: dict[str, ProbeStats] = field(default_factory=dict)
     probe_comparisons: list[PairCheck] = field(default_factory=list)
     variant: str = ""  # what sets it apart from the other budgets of its group and env
+    retrain: RetrainStats | None = None
 
     @property
     def title(self) -> str:
@@ -903,6 +920,48 @@ def _slug(group: str, env_id: str, budget_key: str, split: bool) -> str:
     return "_".join(parts)
 
 
+def retrain_stats(
+    methods: dict[str, MethodStats],
+    per_run: dict[Path, list[dict[str, Any]]],
+    references: dict[str, list[dict[str, Any]]],
+    env_id: str,
+) -> RetrainStats | None:
+    """The retrain table of one table's methods (``None`` where none of its runs has one)."""
+    chosen: dict[str, dict[int, float]] = defaultdict(dict)
+    own: dict[str, dict[int, float]] = defaultdict(dict)
+    schedules = []
+    for m, s in methods.items():
+        for run in s.runs:
+            entries = [e for e in per_run.get(run.run_dir, []) if e.get("design") == "chosen"]
+            values = [float(e["eval_return"]) for e in entries if finite(e.get("eval_return"))]
+            if values:
+                chosen[m][run.seed] = float(np.mean(values))
+                own[m][run.seed] = float(entries[0]["run_eval_return"])
+                schedules += [json.dumps(e["schedule"], sort_keys=True) for e in entries]
+    if not chosen:
+        return None
+    shared = set(schedules)
+    schedule = json.loads(shared.pop()) if len(shared) == 1 else None
+    refs = [
+        e
+        for e in references.get(env_id.rsplit(":", 1)[-1], [])
+        if json.dumps(e.get("schedule"), sort_keys=True) in set(schedules)
+        and finite(e.get("eval_return"))
+    ]
+    default = [float(e["eval_return"]) for e in refs if e["design"] == "default"]
+    by_random: dict[str, list[float]] = defaultdict(list)
+    for e in refs:
+        if str(e["design"]).startswith("random-"):
+            by_random[e["design"]].append(float(e["eval_return"]))
+    random = {k: float(np.mean(v)) for k, v in sorted(by_random.items())}
+    out = RetrainStats(dict(chosen), dict(own), default, random, schedule)
+    for m, values in chosen.items():
+        x = list(values.values())
+        out.vs_default[m] = probability_of_improvement(x, default) if default else None
+        out.vs_random[m] = probability_of_improvement(x, list(random.values())) if random else None
+    return out
+
+
 def _welch(a: dict[int, float], b: dict[int, float]) -> float | None:
     return welch_pvalue(list(a.values()), list(b.values()))
 
@@ -930,9 +989,12 @@ def build_table(
     compare: Sequence[tuple[str, str]] | None,
     ablation: str | None,
     probes: dict[Path, list[dict[str, Any]]] | None = None,
+    retrains: tuple[dict[Path, list[dict[str, Any]]], dict[str, list[dict[str, Any]]]]
+    | None = None,
 ) -> Table:
     """The table of ``runs`` (one group, env and budget); ``probes``: run directory -> its
-    ``probe.jsonl`` records (:func:`read_probes`)."""
+    ``probe.jsonl`` records (:func:`read_probes`); ``retrains``: what
+    :func:`~c2bench.leaderboard.retrain.read_retrains` read."""
     with_data = [r for r in runs if r.designs]
     order = _method_order({r.method for r in with_data}, preferred)
     methods = {m: method_stats(m, [r for r in with_data if r.method == m]) for m in order}
@@ -975,6 +1037,7 @@ def build_table(
         probes=probe,
         probe_comparisons=probe_comparisons(env_id, probe),
         variant=variant,
+        retrain=None if ablation or not retrains else retrain_stats(methods, *retrains, env_id),
     )
 
 
@@ -1044,6 +1107,11 @@ def build_report(root: Path, complete_only: bool = False) -> Report:
         runs = [run for run in runs if run.complete]
     probes, probe_problems = read_probes(runs)
     problems += probe_problems
+    try:
+        retrains = read_retrains(root, runs)
+    except (OSError, ValueError, KeyError) as err:  # a damaged retrain file: said, not fatal
+        problems.append(Problem("malformed", root, f"retrain results unreadable: {err}"))
+        retrains = None
     groups = {g.name: g for g in experiment.groups} if experiment else {}
     table_keys: dict[tuple[str, str], dict[str, list[RunRecord]]] = defaultdict(dict)
     arms = control_arms(groups)
@@ -1083,6 +1151,7 @@ def build_report(root: Path, complete_only: bool = False) -> Report:
                     compare=compare,
                     ablation=group.ablation if group else None,
                     probes=probes,
+                    retrains=retrains,
                 )
             )
     found = {r.run_dir.resolve() for r in runs}

@@ -5,6 +5,7 @@
     c2 bench run EXPERIMENT_FILE --out DIR [--workers N] [--launcher local|ray] [--group G]...
                  [--seed N]... [--method M]... [--order plan|seed]
     c2 bench report DIR [--no-plots] [--strict] [--complete-only]
+    c2 bench retrain DIR [--train-seed N]... [--random-designs K] [--override KEY=VALUE]...
 
 ``c2 bench run`` runs every planned run of the experiment file (schema and layout in
 :mod:`c2bench.leaderboard.experiment`) as a ``c2 run`` subprocess under ``DIR/runs``, skipping
@@ -17,7 +18,9 @@ aggregates whatever run directories exist under ``DIR`` (complete or partial) in
 problem with the run directories (a file that does not read, a run whose place, files and
 experiment disagree: :mod:`~c2bench.leaderboard.consistency`) under "Problems" and on stderr,
 each such run left out; with ``--strict`` a problem is an error (exit 1, nothing written);
-``--complete-only`` leaves out the runs still in progress. Without the ``c2`` script:
+``--complete-only`` leaves out the runs still in progress. ``c2 bench retrain`` trains each
+complete run's chosen design from scratch (:mod:`~c2bench.leaderboard.retrain`). Without the
+``c2`` script:
 ``python -m c2bench.leaderboard.cli bench run ...``.
 """
 
@@ -104,6 +107,9 @@ def add_bench_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
         help="leave out runs still in progress (the report a clone of the complete runs gives)",
     )
     report.set_defaults(func=_cmd_report)
+    from c2bench.leaderboard.retrain import add_retrain_parser
+
+    add_retrain_parser(sub)  # bench retrain: c2bench.leaderboard.retrain
     return bench
 
 

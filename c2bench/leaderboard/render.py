@@ -632,6 +632,8 @@ def _table_section(report: Report, table: Table, images: list[Path], level: str)
         lines += [f"All methods by mean return on the later iterations: {ordering}.", ""]
     if table.comparisons:
         lines += [*_comparison_table(table), ""]
+    if table.retrain is not None:
+        lines += _retrain_section(table)
     if table.budget_matched is not None:
         lines += ["#### Budget-matched: best evaluation return so far against env steps", ""]
         lines += [
@@ -721,6 +723,50 @@ def render_markdown(report: Report, images: dict[str, list[Path]] | None = None)
             "start-up: see its bench.log, or left out above): " + ", ".join(report.missing) + ".",
         ]
     return "\n".join(lines) + "\n"
+
+
+RETRAIN_NOTE = (
+    "From `c2 bench retrain` (`c2bench.leaderboard.retrain`): each complete run's chosen "
+    "design (its later design with the best evaluation return) gets a fresh TD3 controller "
+    "trained from scratch on one schedule, the same for every method (the profile's "
+    "initial-design episodes, networks and gradient steps; no population), and is evaluated; "
+    "the robot's default design and uniform random designs get the same schedule and training "
+    "seeds as references. `retrained`: mean ± std over runs (seeds) of the chosen design's "
+    "retrained return; `in the run`: that design's evaluation return inside the co-design run "
+    "(the run's controller after its whole history); `P(> default)` / `P(> random designs)`: "
+    "the probability that a run's retrained choice beats the default design's / a random "
+    "design's retrained return, with a 95 % bootstrap interval."
+)
+
+
+def _retrain_section(table: Table) -> list[str]:
+    view = table.retrain
+    rows = [
+        [
+            m,
+            str(len(values)),
+            _fmt(cell(list(values.values()))),
+            _fmt(cell(list(view.run_returns[m].values()))),
+            _interval(view.vs_default.get(m)),
+            _interval(view.vs_random.get(m)),
+        ]
+        for m, values in view.methods.items()
+    ]
+    if view.default:
+        rows.append(["default design (reference)", "–", _fmt(cell(view.default)), "–", "–", "–"])
+    if view.random:
+        values = list(view.random.values())
+        label = f"{count(len(values), 'uniform random design')} (reference)"
+        rows.append([label, "–", _fmt(cell(values)), "–", "–", "–"])
+    header = ["Design", "runs", "retrained", "in the run", "P(> default) [95% CI]",
+              "P(> random designs) [95% CI]"]  # fmt: skip
+    schedule = (
+        "the schedule differs between entries"
+        if view.schedule is None
+        else "schedule " + json.dumps(view.schedule, sort_keys=True)
+    )
+    lines = ["#### Design quality by retraining", "", RETRAIN_NOTE, ""]
+    return lines + [*_table(header, rows), "", f"Retrained with {schedule}.", ""]
 
 
 def _normalised_section(report: Report) -> list[str]:
@@ -823,6 +869,20 @@ def report_to_dict(report: Report) -> dict[str, Any]:
             }
             for m, b in t.betas.items()
         }
+        if t.retrain is not None:
+            entry["retrain"] = {
+                "chosen": {m: _seeds(v) for m, v in t.retrain.methods.items()},
+                "in_the_run": {m: _seeds(v) for m, v in t.retrain.run_returns.items()},
+                "default": t.retrain.default,
+                "random": t.retrain.random,
+                "schedule": t.retrain.schedule,
+                "p_above_default": {
+                    m: None if i is None else vars(i) for m, i in t.retrain.vs_default.items()
+                },
+                "p_above_random": {
+                    m: None if i is None else vars(i) for m, i in t.retrain.vs_random.items()
+                },
+            }
         if t.probes:
             entry["probe"] = {
                 "methods": {
