@@ -4,9 +4,11 @@ fixed design sequences, Optuna studies a dashboard can show."""
 import hashlib
 import json
 import os
+import re
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import optuna
@@ -19,6 +21,7 @@ from c2bench import RunDirectory, resolve_config, resolve_run, run_codesign
 from c2bench.cli import main as c2_main
 from c2bench.history import HISTORY_STUDY
 
+REPO = Path(__file__).resolve().parents[1]
 TINY = {**BUDGET, "episodes_per_design": 1, "eval_episodes": 2}
 
 
@@ -235,3 +238,90 @@ def test_rendering_works_headless_without_mujoco_gl(tmp_path):
     )  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split() == ["egl"]
+
+
+# ---------------------------------------------------------------------------- plug-in sweeps
+SWEEP_TINY = """
+[overrides]
+episode_length = 30
+design_iterations = 2
+n_initial_designs = 1
+initial_episodes = 1
+episodes_per_design = 1
+net_arch = [16, 16]
+batch_size = 16
+ind_updates_per_episode = 5
+pop_updates_per_episode = 5
+search_random_steps = 3
+search_bo_steps = 1
+surrogate_states = 4
+eval_episodes = 1
+"""
+
+
+def _docs_block(page: str, language: str, first_line: str) -> str:
+    """The fenced ``language`` block of a docs page whose text starts with ``first_line``."""
+    text = (REPO / "docs" / page).read_text()
+    blocks = re.findall(rf"```{language}\n(.*?)```", text, re.DOTALL)
+    (block,) = [b for b in blocks if b.startswith(first_line)]
+    return block
+
+
+def _c2_in(folder, *args):
+    """``python -m c2bench.cli ARGS`` in ``folder`` (the repository on the path, not ``folder``:
+    a plug-in module there must be found as ``--import`` finds it)."""
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    cmd = [sys.executable, "-m", "c2bench.cli", *args]
+    return subprocess.run(cmd, cwd=folder, capture_output=True, text=True, timeout=600, env=env)
+
+
+def test_the_documented_plugin_sweep_reaches_its_runs(tmp_path):
+    """docs/guides/leaderboard.md's my_methods.py and mine.toml, as written (a tiny budget added,
+    one run of the plug-in's method selected): the child run knows the method."""
+    (tmp_path / "my_methods.py").write_text(
+        _docs_block("guides/leaderboard.md", "python", "# my_methods.py")
+    )
+    toml = _docs_block("guides/leaderboard.md", "toml", 'name = "c2_tpe against c2"')
+    (tmp_path / "mine.toml").write_text(toml + SWEEP_TINY)
+    args = ["--import", "my_methods", "bench", "run", "mine.toml", "--out", "runs/mine"]
+    done = _c2_in(tmp_path, *args, "--method", "c2_tpe", "--seed", "0")
+    run_dir = tmp_path / "runs/mine/runs/C2Ant-v0/c2_tpe/seed0"
+    log = (run_dir / "bench.log").read_text() if (run_dir / "bench.log").exists() else ""
+    assert done.returncode == 0, done.stdout + done.stderr + log
+    assert "--import=my_methods" in log and "1 of 1 runs ok" in done.stdout
+    assert RunDirectory(run_dir).read_config()["method"] == "c2_tpe"
+    assert RunDirectory(run_dir).is_complete()
+
+
+def test_a_plugin_env_and_method_reach_a_sweeps_runs(tmp_path):
+    (tmp_path / "my_envs.py").write_text(
+        textwrap.dedent(
+            """
+            import gymnasium as gym
+
+            gym.register("MyCheetah-v0", entry_point="c2envs.half_cheetah:C2HalfCheetahEnv")
+            """
+        )
+    )
+    (tmp_path / "my_tpe.py").write_text(
+        textwrap.dedent(
+            """
+            from c2algos.codesign import MethodSpec, register_method
+
+            register_method(
+                MethodSpec("my_tpe", "C2 with TPE", "adaptive_bc", "td3bc", "bo", sampler="tpe")
+            )
+            """
+        )
+    )
+    experiment = 'name = "plug-ins"\nprofile = "smoke"\nenvs = ["MyCheetah-v0"]\n'
+    (tmp_path / "p.toml").write_text(experiment + 'methods = ["my_tpe"]\nseeds = 1\n' + SWEEP_TINY)
+    imports = ["--import", "my_envs", "--import=my_tpe"]
+    done = _c2_in(tmp_path, *imports, "bench", "run", "p.toml", "--out", "sweep")
+    run_dir = tmp_path / "sweep/runs/MyCheetah-v0/my_tpe/seed0"
+    assert done.returncode == 0, done.stdout + done.stderr + (run_dir / "bench.log").read_text()
+    config = RunDirectory(run_dir).read_config()
+    assert (config["env_id"], config["method"]) == ("MyCheetah-v0", "my_tpe")
+    # Without the plug-ins the same sweep stops at its own check, before any run starts.
+    done = _c2_in(tmp_path, "bench", "run", "p.toml", "--out", "sweep2")
+    assert done.returncode == 2 and not (tmp_path / "sweep2").exists()

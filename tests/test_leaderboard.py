@@ -770,3 +770,12 @@ def test_smoke_sweep_end_to_end(tmp_path: Path) -> None:
     assert proc.returncode == 0 and "4 complete (skipped)" in proc.stdout
     for run_dir, mtime in mtimes.items():
         assert RunDirectory(out / run_dir).summary.stat().st_mtime_ns == mtime
+
+
+def test_plugin_modules_reach_the_child_command_and_the_resume_hint() -> None:
+    from c2bench.cli import build_parser
+    from c2bench.leaderboard.runner import child_base_command
+
+    assert child_base_command(["c2"], ["a", "b.c"]) == ["c2", "--import=a", "--import=b.c"]
+    args = build_parser().parse_args(["--import", "m", "bench", "run", "e.toml", "--out", "o"])
+    assert bench_cli._resume_hint(args) == "c2 --import=m bench run e.toml --out o"

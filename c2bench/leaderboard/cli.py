@@ -8,7 +8,9 @@
 
 ``c2 bench run`` runs every planned run of the experiment file (schema and layout in
 :mod:`c2bench.leaderboard.experiment`) as a ``c2 run`` subprocess under ``DIR/runs``, skipping
-complete runs and resuming the others, and prints a line per finished design iteration.
+complete runs and resuming the others, and prints a line per finished design iteration;
+``c2 --import MODULE bench run ...`` hands ``--import=MODULE`` on to every run it launches (a
+plug-in's methods and envs).
 Exit status: 0 all ran, 1 a run failed (after all the others ran), 2 bad input, 3 another
 ``c2 bench run`` holds ``DIR``, 130 interrupted (Ctrl-C or SIGTERM: queued runs are not
 started, running ones stop at a checkpoint; the same command continues). ``c2 bench report``
@@ -107,8 +109,14 @@ def add_bench_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
     return bench
 
 
+def _imports(args: argparse.Namespace) -> list[str]:
+    """The plug-in modules of ``c2 --import MODULE bench ...`` (none from this module's main)."""
+    return list(getattr(args, "imports", None) or [])
+
+
 def _resume_hint(args: argparse.Namespace) -> str:
-    argv = ["c2", "bench", "run", str(args.experiment), "--out", str(args.out)]
+    argv = ["c2", *(f"--import={m}" for m in _imports(args)), "bench", "run"]
+    argv += [str(args.experiment), "--out", str(args.out)]
     if args.workers is not None:
         argv += ["--workers", str(args.workers)]
     if args.launcher != "local":
@@ -141,6 +149,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             args.out,
             workers=args.workers,
             launcher=args.launcher,
+            imports=_imports(args),
             **_selection(args),
         )
     except RunLockedError as err:

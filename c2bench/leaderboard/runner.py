@@ -9,7 +9,10 @@ A complete run (``summary.json`` says so) is skipped; a run whose directory hold
 ``config.json`` is continued with ``--resume`` (from its checkpoint), any other is started.
 Rerunning the same command therefore completes a sweep. Each subprocess gets
 ``OMP_NUM_THREADS=1`` and ``MKL_NUM_THREADS=1``: parallel runs that each spawn a thread per
-core oversubscribe the CPUs (and can hang).
+core oversubscribe the CPUs (and can hang). The plug-in modules of the sweep's own command
+(``c2 --import MODULE bench run ...``: ``imports``) reach every child as ``--import=MODULE``, so
+a method or env they register is known to the runs as it was to the sweep's checks; the
+children run in the sweep's working folder, where ``--import`` finds a module of that folder.
 
 Progress: a line when a run starts, one per finished design iteration (read from the run's
 ``designs.jsonl`` through :class:`~c2bench.rundir.RunDirectory`) and one when a run ends.
@@ -118,11 +121,19 @@ class _Process:
         return RunResult(self.spec, returncode, time.monotonic() - self.start)
 
 
-def _launch(spec: RunSpec, base_command: Sequence[str] | None) -> _Process:
+def child_base_command(
+    base_command: Sequence[str] | None, imports: Sequence[str] = ()
+) -> list[str]:
+    """The ``c2`` program of a child run: ``base_command`` (default
+    :func:`default_base_command`) and an ``--import=MODULE`` per plug-in module."""
+    return [*(base_command or default_base_command()), *(f"--import={m}" for m in imports)]
+
+
+def _launch(spec: RunSpec, base_command: Sequence[str] | None, imports: Sequence[str]) -> _Process:
     spec.run_dir.mkdir(parents=True, exist_ok=True)
     # --resume only continues a run that exists: c2 run refuses it on an empty directory.
     cmd = spec.command(
-        list(base_command or default_base_command()), RunDirectory(spec.run_dir).exists()
+        child_base_command(base_command, imports), RunDirectory(spec.run_dir).exists()
     )
     log = open(RunDirectory(spec.run_dir).bench_log, "a")  # noqa: SIM115 - closed by finish()
     stamp = datetime.now(timezone.utc).isoformat(timespec="seconds")
@@ -139,10 +150,12 @@ def _launch(spec: RunSpec, base_command: Sequence[str] | None) -> _Process:
     return _Process(spec, popen, log)
 
 
-def execute_run(spec: RunSpec, base_command: Sequence[str] | None = None) -> RunResult:
+def execute_run(
+    spec: RunSpec, base_command: Sequence[str] | None = None, imports: Sequence[str] = ()
+) -> RunResult:
     """Run one ``c2 run`` to its end (a Ray task's body). A ``KeyboardInterrupt`` (Ray's
     cancellation) is passed on to the run as SIGINT, and the run's checkpointed exit awaited."""
-    process = _launch(spec, base_command)
+    process = _launch(spec, base_command, imports)
     try:
         process.popen.wait()
     except KeyboardInterrupt:
@@ -255,6 +268,7 @@ def run_local(
     monitor: ProgressMonitor,
     stop: _Stop,
     on_done: Callable[[RunResult], None],
+    imports: Sequence[str] = (),
 ) -> tuple[list[RunResult], int]:
     """Execute ``specs``, at most ``workers`` (default: CPU count) at a time, until done or
     stopped; returns the results and how many queued runs were never started."""
@@ -268,7 +282,7 @@ def run_local(
             while queue and len(running) < limit and not stop.count:
                 spec = queue.popleft()
                 monitor.start(spec)
-                running.append(_launch(spec, base_command))
+                running.append(_launch(spec, base_command, imports))
                 monitor.echo(f"  {spec.label}: started")
             if stop.count and not signalled:
                 signalled = True
@@ -298,6 +312,7 @@ def run_ray(
     monitor: ProgressMonitor,
     stop: _Stop,
     on_done: Callable[[RunResult], None],
+    imports: Sequence[str] = (),
 ) -> tuple[list[RunResult], int]:
     """Execute ``specs`` as Ray tasks of one CPU each (Ray is an optional dependency)."""
     try:
@@ -307,7 +322,7 @@ def run_ray(
     if not ray.is_initialized():
         ray.init(address="auto" if os.environ.get("RAY_ADDRESS") else None)
     task = ray.remote(num_cpus=1)(execute_run)
-    pending = {task.remote(spec, base_command): spec for spec in specs}
+    pending = {task.remote(spec, base_command, list(imports)): spec for spec in specs}
     for spec in specs:
         monitor.start(spec)
     results: list[RunResult] = []
@@ -386,6 +401,7 @@ def run_experiment(
     seeds: Sequence[int] | None = None,
     methods: Sequence[str] | None = None,
     order: str = "plan",
+    imports: Sequence[str] = (),
     echo: Callable[[str], None] = print,
 ) -> list[RunResult]:
     """Run every run of ``experiment`` (of ``groups``, ``seeds`` and ``methods`` only, if
@@ -394,6 +410,8 @@ def run_experiment(
 
     Writes ``out/experiment.json``, skips complete runs, resumes partial ones, and returns the
     results of the runs it executed (failures included: one failing run stops no other).
+    ``imports``: plug-in modules every child run imports first (``c2 --import MODULE``), those
+    that registered the experiment's methods or envs in this process.
 
     Raises:
         RunLockedError: another process runs a sweep in ``out``.
@@ -427,10 +445,10 @@ def run_experiment(
         monitor = ProgressMonitor(echo)
         with _stop_on_signals() as stop:
             if launcher == "ray":
-                results, not_started = run_ray(todo, base_command, monitor, stop, on_done)
+                results, not_started = run_ray(todo, base_command, monitor, stop, on_done, imports)
             else:
                 results, not_started = run_local(
-                    todo, workers, base_command, monitor, stop, on_done
+                    todo, workers, base_command, monitor, stop, on_done, imports
                 )
         if stop.count:
             raise SweepInterrupted(stop.name, results, not_started)
