@@ -51,7 +51,8 @@ def export_dataset(run_dir: Path | str, out: Path | str, dataset_id: str | None 
 
     Args:
         run_dir: a run directory of ``c2 run`` (finished or not: what its checkpoint covers).
-        out: the datasets root (``MINARI_DATASETS_PATH`` when loading it back).
+        out: the datasets root (``MINARI_DATASETS_PATH`` when loading it back), absolute or
+            relative to the working folder.
         dataset_id: default ``c2/<env>-<method>-seed<S>-v0`` (Minari's id syntax).
 
     Returns:
@@ -102,7 +103,8 @@ def export_dataset(run_dir: Path | str, out: Path | str, dataset_id: str | None 
                 },
             )
         )
-    with _datasets_root(Path(out)):
+    # Absolute: Minari joins a relative root onto paths it has already made from it.
+    with _datasets_root(Path(out).absolute()):
         dataset = minari.create_dataset_from_buffers(
             dataset_id=dataset_id,
             buffer=episodes,

@@ -184,6 +184,21 @@ def test_a_minari_dataset_of_a_run_loads_and_trains_td3bc(smoke_run, tmp_path, m
     assert any(not th.equal(a, b) for a, b in zip(before, model.actor.parameters(), strict=True))
 
 
+def test_export_dataset_to_a_relative_folder(smoke_run, tmp_path, monkeypatch, capsys):
+    """The documented ``c2 export-dataset RUN datasets/``: a path relative to the working folder."""
+    minari = pytest.importorskip("minari")
+    pytest.importorskip("h5py")
+    monkeypatch.chdir(tmp_path)
+    assert c2_main(["export-dataset", str(smoke_run), "datasets/"]) == 0, capsys.readouterr().err
+    assert "MINARI_DATASETS_PATH=datasets" in capsys.readouterr().out
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "datasets"))
+    dataset = minari.load_dataset("c2/C2HalfCheetah-c2-seed0-v0")
+    assert dataset.total_episodes == 4
+    assert not (
+        tmp_path / "datasets" / "c2" / "C2HalfCheetah-c2-seed0-v0" / "data" / "datasets"
+    ).exists()
+
+
 # ---------------------------------------------------------------------------- rendering
 HEADLESS = {"PATH": "/usr/bin"}
 
