@@ -340,9 +340,15 @@ def run_codesign(
     out_dir: Path | str,
     resume: bool = False,
     progress: bool = True,
+    threads: int | None = 1,
 ) -> dict[str, Any]:
-    """Run a co-design experiment to completion in ``out_dir``; see :class:`CoDesignRun`."""
-    return CoDesignRun(config, out_dir, resume=resume, progress=progress).run()
+    """Run a co-design experiment to completion in ``out_dir``; see :class:`CoDesignRun`.
+    ``threads``: torch's intra-op threads during the run, as ``c2 run --threads`` (``None``:
+    the caller's), the caller's count restored after (:mod:`c2bench.threads`)."""
+    from c2bench.threads import torch_threads
+
+    with torch_threads(threads):
+        return CoDesignRun(config, out_dir, resume=resume, progress=progress).run()
 
 
 __all__ = ["CoDesignRun", "Interrupted", "RunDataError", "run_codesign"]
