@@ -17,7 +17,9 @@ significant bits (e.g. steps of 1/128 for a design coordinate in [1, 2)), far be
 any learned value, while keeping them in fp32 would add a full-size cast of their output.
 
 Where bf16 is requested and not supported, :func:`resolve_precision` warns and falls back to
-fp32. The requested setting is an attribute of the model, so SB3's ``save``/``load`` keep it.
+fp32 (:func:`effective_precision` says which will run, without the warning, e.g. for a run's
+``config.json``). The requested setting is an attribute of the model, so SB3's
+``save``/``load`` keep it; the one that runs is its ``compute_precision``.
 
 Both precisions share the cheaper per-step machinery of :class:`PrecisionMixin`: a fused (or
 foreach) Adam, the Polyak update of all target networks in one ``torch._foreach_lerp_`` call,
@@ -44,6 +46,7 @@ __all__ = [
     "LinearReLU",
     "PrecisionMixin",
     "bf16_supported",
+    "effective_precision",
     "foreach_polyak_update",
     "fuse_linear_relu",
     "keep_output_layers_fp32",
@@ -85,6 +88,27 @@ def bf16_supported(device: th.device | str) -> bool:
     return False
 
 
+def _check_precision(precision: str) -> None:
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {sorted(PRECISIONS)}, got {precision!r}")
+
+
+def effective_precision(precision: str, device: th.device | str) -> str:
+    """The precision a model asked for ``precision`` on ``device`` runs in: ``precision``, or
+    ``"fp32"`` where bf16 is asked for and ``device`` has none (no warning: see
+    :func:`resolve_precision`). ``device`` may be ``"auto"`` (CUDA if available, else the CPU).
+
+    Raises:
+        ValueError: for an unknown ``precision``.
+    """
+    _check_precision(precision)
+    if str(device) == "auto":
+        device = "cuda" if th.cuda.is_available() else "cpu"
+    if precision == "bf16" and not bf16_supported(device):
+        return "fp32"
+    return precision
+
+
 def resolve_precision(precision: str, device: th.device | str) -> str:
     """The precision that will run: ``precision``, or ``"fp32"`` with a warning without bf16.
 
@@ -95,9 +119,7 @@ def resolve_precision(precision: str, device: th.device | str) -> str:
     Raises:
         ValueError: for an unknown ``precision``.
     """
-    if precision not in PRECISIONS:
-        raise ValueError(f"precision must be one of {sorted(PRECISIONS)}, got {precision!r}")
-    if precision == "bf16" and not bf16_supported(device):
+    if effective_precision(precision, device) != precision:
         warnings.warn(
             f"precision='bf16' requested but {th.device(device)} has no native bf16 matrix "
             "multiply (CPU: avx512_bf16 or amx_bf16; CUDA: compute capability >= 8.0); "
@@ -240,8 +262,7 @@ class PrecisionMixin:
     tau: float
 
     def _init_precision(self, precision: str) -> None:
-        if precision not in PRECISIONS:
-            raise ValueError(f"precision must be one of {sorted(PRECISIONS)}, got {precision!r}")
+        _check_precision(precision)
         self.precision = precision
 
     def _fast_optimizer_kwargs(self, policy_kwargs: dict[str, Any]) -> dict[str, Any]:
