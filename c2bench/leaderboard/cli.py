@@ -91,6 +91,17 @@ def add_bench_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
         help="run nothing: list the selected runs (complete, partial, not started) and the time "
         "left at the pace of the complete runs; reads only, so it can run beside the sweep",
     )
+    run.add_argument(
+        "--timed-by",
+        dest="timed_by",
+        action="append",
+        type=Path,
+        default=[],
+        metavar="DIR",
+        help="with --dry-run: time the runs also by the complete runs of another sweep "
+        "directory of the same experiment (e.g. benchmarks/results/tenth, made on its CPU); "
+        "repeatable",
+    )
     run.set_defaults(func=_cmd_run)
     report = sub.add_parser("report", help="aggregate the runs under DIR into the leaderboard")
     report.add_argument("dir", type=Path, help="sweep directory (the --out of bench run)")
@@ -199,10 +210,14 @@ def _dry_run(args: argparse.Namespace) -> int:
     # Every run is read once; the complete ones of the whole sweep time the selected ones.
     everything = {run.spec.label: run for run in sweep_status(experiment, args.out)}
     runs = [everything[spec.label] for spec in selected]
+    timed = list(everything.values())
+    for other in args.timed_by:  # another sweep's complete runs set the pace too
+        if not other.is_dir():
+            print(f"c2 bench run: error: --timed-by {other} is not a directory", file=sys.stderr)
+            return EXIT_INPUT
+        timed += [r for r in sweep_status(experiment, other) if r.status == "complete"]
     workers = args.workers or os.cpu_count() or 1
-    lines = describe_status(
-        runs, list(everything.values()), workers if args.launcher == "local" else 1
-    )
+    lines = describe_status(runs, timed, workers if args.launcher == "local" else 1)
     print("\n".join(lines))
     return 0
 

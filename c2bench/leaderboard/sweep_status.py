@@ -9,8 +9,10 @@ left at iteration ``k`` needs the mean time, over the complete runs of the same 
 method, of iterations ``k`` to the end (initial designs train longer than later ones, so the
 iterations are not interchangeable). Where that method has no complete run yet, the complete
 runs of the other methods of its group and env stand in, then the same method's runs on the
-same env in other groups, then any complete run on the env; where the env has none, the run's
-time is unknown and said so. The complete runs' times include whatever ran beside
+same env in other groups, then any complete run on the env, then any complete run of the
+same profile (another env: the same schedule, at that env's pace); where there is none, the
+run's time is unknown and said so, and the total counts only the runs it could time ("at
+least"), or is itself "unknown" when it could time none. The complete runs' times include whatever ran beside
 them (the other workers of their sweep), so the estimate holds for a sweep run the same way.
 """
 
@@ -104,7 +106,7 @@ def seconds_left(
 
 def _pace_candidates(complete: list[RunProgress], spec: RunSpec) -> list[list[RunProgress]]:
     """The complete runs that can time ``spec``, the closest first: its group, env and method;
-    its group and env; its env and method in any group; its env."""
+    its group and env; its env and method in any group; its env; its profile on any env."""
     env = [c for c in complete if c.spec.env_id == spec.env_id]
     group = [c for c in env if c.spec.group == spec.group]
     return [
@@ -112,6 +114,7 @@ def _pace_candidates(complete: list[RunProgress], spec: RunSpec) -> list[list[Ru
         group,
         [c for c in env if c.spec.method == spec.method],
         env,
+        [c for c in complete if c.spec.profile == spec.profile],
     ]
 
 
@@ -145,10 +148,20 @@ def describe_status(
     hours = sum(known) / 3600
     total = (
         f"{len(runs)} runs: {counts['complete']} complete, {counts['partial']} partial, "
-        f"{counts['missing']} not started; left: about {hours:.1f} run-hours"
+        f"{counts['missing']} not started; left: "
     )
+    timed_left = [r for r in runs if r.status != "complete" and left[r.spec.label] is not None]
+    if unknown and not timed_left:
+        # Nothing left could be timed: no number (a 0.0 would read as "done").
+        return [
+            *lines,
+            total + f"unknown: no complete run of their env or profile times the {len(unknown)} "
+            "runs left yet (the estimate follows the first complete run; --timed-by DIR times "
+            "them by another sweep's, e.g. a committed one)",
+        ]
+    total += ("at least " if unknown else "") + f"about {hours:.1f} run-hours"
     if workers > 1:
         total += f" (about {hours / workers:.1f} h with {workers} workers)"
     if unknown:
-        total += f", and {len(unknown)} runs whose env has no complete run to time them"
+        total += f", and {len(unknown)} runs not timed: no complete run of their env or profile"
     return [*lines, total]
