@@ -58,6 +58,12 @@ def load_profile(profile: str) -> tuple[str, dict[str, Any]]:
         name, text = path.stem, path.read_text()
     elif profile in available_profiles():
         name, text = profile, (_profile_folder() / f"{profile}.toml").read_text()
+    elif path.suffix == ".toml" or len(path.parts) > 1:  # meant as a file: say what is wrong
+        what = "is not a file" if path.exists() else "does not exist"
+        raise ValueError(
+            f"profile file {profile!r} {what} (relative to {Path.cwd()}); the shipped "
+            f"profiles are {list(available_profiles())}"
+        )
     else:
         raise ValueError(
             f"unknown profile {profile!r}: choose one of {list(available_profiles())} "

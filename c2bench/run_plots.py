@@ -17,8 +17,8 @@ def _figure():
     return plt, *plt.subplots(figsize=(7, 4), dpi=110)
 
 
-def plot_designs(records: list[dict[str, Any]], path: Path, title: str = "") -> None:
-    """``eval_return.png``: eval return per iteration, marked by source, and the surrogate."""
+def designs_figure(records: list[dict[str, Any]], title: str = ""):
+    """The figure of ``eval_return.png`` (see :func:`plot_designs`); the caller closes it."""
     from matplotlib.ticker import MaxNLocator
 
     plt, fig, ax = _figure()
@@ -33,6 +33,7 @@ def plot_designs(records: list[dict[str, Any]], path: Path, title: str = "") -> 
     ax.set_xlabel("design iteration")
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_ylabel("evaluation return")
+    handles, labels = ax.get_legend_handles_labels()
     surrogate = [(r["iteration"], r["surrogate"]) for r in records if r["surrogate"] is not None]
     if surrogate:
         ax2 = ax.twinx()
@@ -44,9 +45,21 @@ def plot_designs(records: list[dict[str, Any]], path: Path, title: str = "") -> 
             label="surrogate Q",
         )
         ax2.set_ylabel("surrogate (population Q)", color="tab:orange")
-    ax.legend(loc="lower right", fontsize=8)
+        more = ax2.get_legend_handles_labels()
+        handles, labels = handles + more[0], labels + more[1]
     ax.set_title(title)
-    fig.tight_layout()
+    # The legend goes below the axes, in a row: inside them it hid points (the last, often).
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    return fig
+
+
+def plot_designs(records: list[dict[str, Any]], path: Path, title: str = "") -> None:
+    """``eval_return.png``: eval return per iteration, marked by source, and the surrogate
+    (the legend below the axes, where it hides no point)."""
+    import matplotlib.pyplot as plt
+
+    fig = designs_figure(records, title)
     fig.savefig(path)
     plt.close(fig)
 

@@ -1,6 +1,8 @@
 """Sphinx configuration of the C2 co-design suite's documentation.
 
 Build (offline, warnings are errors): ``python -m sphinx -W -b html docs docs/_build/html``.
+Nothing on the built pages loads from the network: the math is MathML made at build time
+(``docs/_ext/mathml.py``), the theme's files are in ``_static``.
 The env pages, the config and method tables and the results pages are generated from the code
 and ``benchmarks/results`` at build time by ``docs/_ext/c2docs.py``.
 """
@@ -29,7 +31,7 @@ extensions = [
     "myst_parser",
     "sphinx.ext.autodoc",
     "sphinx.ext.napoleon",
-    "sphinx.ext.mathjax",
+    "mathml",  # docs/_ext/mathml.py: math as MathML at build time, no CDN
     "sphinxarg.ext",
     "c2docs",
 ]
@@ -37,6 +39,7 @@ source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 exclude_patterns = ["_build", "_generated", "README.md"]
 myst_enable_extensions = ["dollarmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3
+html_math_renderer = "mathml"
 # The committed leaderboards go from "##" to "####" under some groups; they are generated
 # reports, shown as they are.
 suppress_warnings = ["myst.header"]

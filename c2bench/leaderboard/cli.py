@@ -19,7 +19,8 @@ aggregates whatever run directories exist under ``DIR`` (complete or partial) in
 problem with the run directories (a file that does not read, a run whose place, files and
 experiment disagree: :mod:`~c2bench.leaderboard.consistency`) under "Problems" and on stderr,
 each such run left out; with ``--strict`` a problem is an error (exit 1, nothing written);
-``--complete-only`` leaves out the runs still in progress. Without the ``c2`` script:
+``--complete-only`` leaves out the runs still in progress; a folder with no run under it is an
+error (exit 2, nothing written). Without the ``c2`` script:
 ``python -m c2bench.leaderboard.cli bench run ...``.
 """
 
@@ -225,8 +226,17 @@ def _dry_run(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from c2bench.leaderboard.report import ReportProblems, write_report
 
+    from c2bench.leaderboard.reading import find_run_dirs
+
     if not args.dir.is_dir():
         print(f"c2 bench report: error: {args.dir} is not a directory", file=sys.stderr)
+        return EXIT_INPUT
+    if not find_run_dirs(args.dir):
+        print(
+            f"c2 bench report: error: no runs under {args.dir} (no folder holds a run's "
+            "config.json, designs.jsonl or summary.json): nothing written",
+            file=sys.stderr,
+        )
         return EXIT_INPUT
     try:
         report = write_report(
