@@ -143,7 +143,28 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("run_dir", type=Path, help="a run directory of c2 run")
     ev.add_argument("--design", default="best", help="best (default) or an iteration number")
     ev.add_argument("--episodes", type=int, default=None, help="default: the recorded count")
-    ev.add_argument("--video", type=Path, default=None, metavar="PATH", help="write an MP4")
+    ev.add_argument(
+        "--video",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="write the episodes, one after another, into this one MP4 (with a progress bar)",
+    )
+    ev.add_argument(
+        "--video-size",
+        default=None,
+        metavar="WxH",
+        help="frame size of --video (default 320x240; the run's env_kwargs width/height win)",
+    )
+    ev.add_argument(
+        "--video-every",
+        type=_positive_int,
+        default=None,
+        metavar="K",
+        help="render every K-th step for --video, played at the env's fps / K (default 2; "
+        "1: every step, slower)",
+    )
+    ev.add_argument("--no-progress", action="store_true", help="no progress bar for --video")
     ev.set_defaults(func=_cmd_eval)
     export = sub.add_parser(
         "export-dataset",
@@ -249,10 +270,20 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     import c2envs  # noqa: F401  (registers the C2 envs)
     from c2bench.evaluate import evaluate_run
     from c2bench.rundir import RunDataError
+    from c2bench.video import parse_size
 
     try:
-        result = evaluate_run(args.run_dir, args.design, args.episodes, args.video)
-    except (ValueError, RunDataError, OSError) as err:
+        size = None if args.video_size is None else parse_size(args.video_size)
+        result = evaluate_run(
+            args.run_dir,
+            args.design,
+            args.episodes,
+            args.video,
+            video_size=size,
+            video_every=args.video_every,
+            progress=not args.no_progress,
+        )
+    except (ValueError, RunDataError, OSError, RuntimeError) as err:
         print(f"c2 eval: error: {err}", file=sys.stderr)
         return EXIT_INPUT
     record = result["record"]

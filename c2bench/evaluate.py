@@ -3,8 +3,9 @@
 The design's record in the run directory names the seeds of its evaluation episodes, and the
 episodes are replayed through the loop's own :func:`~c2algos.codesign.trainer.rollout`, so the
 returns of the recorded seeds are the recorded ones exactly (same machine and library
-versions). ``--video`` records the episodes with Gymnasium's ``RecordVideo``
-(``pip install "c2-codesign[video]"``).
+versions). ``--video`` records the episodes into one MP4 with a progress bar
+(:mod:`c2bench.video`: smaller frames and every 2nd step by default;
+``pip install "c2-codesign[video]"``).
 
 Trust: a run directory chooses no code. Its env id and method are looked up in the registries
 (Gymnasium's env ids, :data:`~c2algos.codesign.METHODS`), and a ``module:EnvId`` env id only
@@ -19,8 +20,6 @@ from __future__ import annotations
 
 import dataclasses
 import io
-import shutil
-import tempfile
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -35,6 +34,7 @@ from c2algos.codesign.trainer import rollout
 from c2bench.registries import check_env_id, registered_method
 from c2bench.run_settings import RunSettings
 from c2bench.rundir import RunDataError, RunDirectory
+from c2bench.video import DEFAULT_EVERY, DEFAULT_SIZE, VideoWriter
 
 POLICY_WEIGHTS = "policy.pth"  # the member of an SB3 zip that holds the policy's state dict
 
@@ -138,6 +138,9 @@ def evaluate_run(
     design: str = "best",
     episodes: int | None = None,
     video: Path | str | None = None,
+    video_size: tuple[int, int] | None = None,
+    video_every: int | None = None,
+    progress: bool = True,
 ) -> dict[str, Any]:
     """Replay ``design`` of the run in ``run_dir``; returns the record and the new returns.
 
@@ -146,7 +149,11 @@ def evaluate_run(
         design: ``"best"`` or an iteration number.
         episodes: how many episodes (default: the recorded evaluation's); the first ones use
             the recorded seeds, further ones the seeds that would have followed.
-        video: an ``.mp4`` path: record every episode there (``name-episode-K.mp4`` for K > 0).
+        video: an ``.mp4`` path: record every episode there, one after another, in one file.
+        video_size: ``(width, height)`` of its frames (default
+            :data:`c2bench.video.DEFAULT_SIZE`) where the run's env_kwargs do not set them.
+        video_every: render every k-th step (default :data:`c2bench.video.DEFAULT_EVERY`).
+        progress: a progress bar while recording.
     """
     rundir = RunDirectory(run_dir)
     config = read_run_config(rundir).config
@@ -155,25 +162,42 @@ def evaluate_run(
     if n < 1:
         raise ValueError(f"--episodes {n} must be >= 1")
     seeds = eval_seeds(dataclasses.replace(config, eval_episodes=n), record["iteration"])
-    render = {"render_mode": "rgb_array"} if video else {}
+    render = _render_kwargs(config, video_size) if video else {}
     env = make_env(dataclasses.replace(config, env_kwargs={**config.env_kwargs, **render}))
-    folder = Path(tempfile.mkdtemp(prefix="c2-eval-")) if video else None
+    videos = []
     try:
-        try:
-            model = load_policy(rundir, config, record, env)
-            env.unwrapped.set_morph(_design_of(rundir, record, env))
-            if folder is not None:
-                env = gym.wrappers.RecordVideo(
-                    env, str(folder), episode_trigger=lambda _: True, name_prefix="episode"
-                )
-            returns = [float(rollout(env, model, seed)["episode_return"]) for seed in seeds]
-        finally:
-            env.close()  # RecordVideo writes the last video here
-        videos = [] if folder is None else _move_videos(folder, Path(video))
+        model = load_policy(rundir, config, record, env)
+        env.unwrapped.set_morph(_design_of(rundir, record, env))
+        if video:
+            total = n * config.episode_length
+            every = DEFAULT_EVERY if video_every is None else video_every
+            env = VideoWriter(env, Path(video), total, every=every, progress=progress)
+        returns = [float(rollout(env, model, seed)["episode_return"]) for seed in seeds]
+        if video:
+            videos.append(env.finish())
     finally:
-        if folder is not None:
-            shutil.rmtree(folder, ignore_errors=True)
+        env.close()  # an unfinished video is removed
     return {"record": record, "seeds": seeds, "returns": returns, "videos": videos}
+
+
+def _render_kwargs(config: RunConfig, size: tuple[int, int] | None) -> dict[str, Any]:
+    """``render_mode`` and, for an env that takes them and where the run set none, the frame
+    size (``width``/``height``, as Gymnasium's MuJoCo envs and ``C2Quadruped-v0`` take)."""
+    import inspect
+
+    kwargs: dict[str, Any] = {"render_mode": "rgb_array"}
+    if "width" in config.env_kwargs or "height" in config.env_kwargs:
+        return kwargs
+    try:
+        cls = gym.spec(config.env_id).entry_point
+        cls = gym.envs.registration.load_env_creator(cls) if isinstance(cls, str) else cls
+        params = inspect.signature(cls).parameters
+    except (gym.error.Error, TypeError, ValueError, ImportError, AttributeError):
+        return kwargs
+    takes_all = any(p.kind is p.VAR_KEYWORD for p in params.values())
+    if takes_all or {"width", "height"} <= set(params):
+        kwargs["width"], kwargs["height"] = size or DEFAULT_SIZE
+    return kwargs
 
 
 def _design_of(rundir: RunDirectory, record: dict[str, Any], env: gym.Env) -> list[float]:
@@ -187,16 +211,3 @@ def _design_of(rundir: RunDirectory, record: dict[str, Any], env: gym.Env) -> li
             f"the env's are {names}"
         )
     return [morph[name] for name in names]
-
-
-def _move_videos(folder: Path, video: Path) -> list[Path]:
-    """RecordVideo's files to ``video`` and ``video-episode-K`` (K > 0)."""
-    video.parent.mkdir(parents=True, exist_ok=True)
-    # RecordVideo names them episode-episode-K.mp4: order by K, not as text (10 < 2).
-    recorded = sorted(folder.glob("*.mp4"), key=lambda p: int(p.stem.rsplit("-", 1)[1]))
-    videos = []
-    for k, path in enumerate(recorded):
-        target = video if k == 0 else video.with_name(f"{video.stem}-episode-{k}{video.suffix}")
-        shutil.move(path, target)
-        videos.append(target)
-    return videos

@@ -53,6 +53,38 @@ def test_c2_eval_reproduces_the_recorded_returns_and_writes_a_video(smoke_run, c
     assert "outside the finished iterations [0, 2]" in capsys.readouterr().err
 
 
+def test_c2_eval_video_is_one_file_with_a_progress_bar_and_small_frames(
+    smoke_run, capsys, tmp_path
+):
+    imageio = pytest.importorskip("imageio.v2")
+    folder = tmp_path / "videos"
+    video = folder / "best_hc.mp4"
+    assert c2_main(["eval", str(smoke_run), "--video", str(video)]) == 0
+    captured = capsys.readouterr()
+    assert sorted(p.name for p in folder.iterdir()) == ["best_hc.mp4"]  # no -episode-1 file
+    assert captured.out.count("video: ") == 1 and f"video: {video}" in captured.out
+    assert "video best_hc.mp4" in captured.err and "step" in captured.err  # the progress bar
+    episodes, steps = TINY["eval_episodes"], TINY["episode_length"]
+    frames = imageio.mimread(video, memtest=False)
+    # Both episodes in the one file, every 2nd step and each reset, at 320 x 240.
+    assert len(frames) == episodes * (1 + steps // 2)
+    assert frames[0].shape == (240, 320, 3)
+    reader = imageio.get_reader(video)
+    assert reader.get_meta_data()["fps"] == pytest.approx(20 / 2)  # the robot's time
+    reader.close()
+    # Every step at another size; bad sizes are refused in one line, nothing written.
+    assert c2_main(["eval", str(smoke_run), "--video", str(video), "--video-every", "1",
+                    "--video-size", "160x120", "--episodes", "1", "--no-progress"]) == 0  # fmt: skip
+    assert "video" not in capsys.readouterr().err
+    frames = imageio.mimread(video, memtest=False)
+    assert len(frames) == 1 + steps and frames[0].shape == (120, 160, 3)
+    assert c2_main(["eval", str(smoke_run), "--video", str(tmp_path / "x.mp4"),
+                    "--video-size", "big"]) == 2  # fmt: skip
+    assert "--video-size 'big' must be WIDTHxHEIGHT" in capsys.readouterr().err
+    assert not (tmp_path / "x.mp4").exists()
+    assert sorted(p.name for p in folder.iterdir()) == ["best_hc.mp4"]
+
+
 def test_the_history_study_holds_every_design_iteration(smoke_run):
     storage = RunDirectory(smoke_run).study_storage()
     study = optuna.load_study(study_name=HISTORY_STUDY, storage=storage)
