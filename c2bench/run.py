@@ -222,6 +222,9 @@ class CoDesignRun:
         self.coverage["design_rows"] += 1
         add_design(self.history, self.bounds, record)
         self._checkpoint()
+        from c2bench.live import after_design  # the run's figures and scalars, live
+
+        after_design(self, record)
         if self._bar is not None:
             pop = record["eval_return_population"]
             self._bar.write(

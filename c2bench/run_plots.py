@@ -1,7 +1,12 @@
-"""A run's own figures: evaluation return per design iteration, beta per training episode."""
+"""A run's own figures: evaluation return per design iteration, beta per training episode and
+the designs over the iterations (``designs.png``). Drawn after every design iteration while the
+run runs (:mod:`c2bench.live`) and once more at its end; each is written through a temp file
+and a rename, so a viewer reading it mid-run sees the old or the new figure.
+"""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +20,14 @@ def _figure():
     import matplotlib.pyplot as plt
 
     return plt, *plt.subplots(figsize=(7, 4), dpi=110)
+
+
+def _save(fig: Any, path: Path) -> None:
+    """``fig`` as a PNG at ``path``, through a temp file and a rename."""
+    path = Path(path)
+    partial = path.with_name(f".{path.name}.tmp")
+    fig.savefig(partial, format="png")
+    os.replace(partial, path)
 
 
 def designs_figure(records: list[dict[str, Any]], title: str = ""):
@@ -60,7 +73,7 @@ def plot_designs(records: list[dict[str, Any]], path: Path, title: str = "") -> 
     import matplotlib.pyplot as plt
 
     fig = designs_figure(records, title)
-    fig.savefig(path)
+    _save(fig, path)
     plt.close(fig)
 
 
@@ -81,5 +94,62 @@ def plot_beta(rows: list[dict[str, Any]], path: Path, title: str = "") -> None:
     ax.set_ylim(-0.02, max(1.02, max(b for _, b in betas) + 0.02))
     ax.set_title(title)
     fig.tight_layout()
-    fig.savefig(path)
+    _save(fig, path)
+    plt.close(fig)
+
+
+def design_history_figure(
+    records: list[dict[str, Any]],
+    bounds: dict[str, tuple[float, float]] | None = None,
+    title: str = "",
+):
+    """The figure of ``designs.png`` (see :func:`plot_design_history`); the caller closes it."""
+    from matplotlib.ticker import MaxNLocator
+
+    plt, fig, ax = _figure()
+    names = list(records[0]["morph"]) if records else []
+    its = [r["iteration"] for r in records]
+    cmap = plt.get_cmap("tab20" if len(names) > 10 else "tab10")
+    for k, name in enumerate(names):
+        low, high = (bounds or {}).get(name, (0.0, 1.0))
+        span = (high - low) or 1.0
+        ax.plot(
+            its,
+            [(r["morph"][name] - low) / span for r in records],
+            color=cmap(k % cmap.N),
+            lw=1.2,
+            marker=".",
+            label=name,
+        )
+    for source, marker in _MARKERS.items():  # which iterations were searched, which initial
+        at = [r["iteration"] for r in records if r["source"] == source]
+        if at:
+            ax.scatter(at, [-0.06] * len(at), marker=marker, color="0.4", s=14, label=source)
+    ax.set_xlabel("design iteration")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_ylabel("design parameter, within its bounds" if bounds else "design parameter")
+    if bounds:
+        ax.set_ylim(-0.1, 1.05)
+        ax.set_yticks([0, 0.5, 1], ["lower bound", "middle", "upper bound"])
+    ax.set_title(title)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1), fontsize=7, frameon=False)
+    fig.tight_layout()
+    return fig
+
+
+def plot_design_history(
+    records: list[dict[str, Any]],
+    path: Path,
+    bounds: dict[str, tuple[float, float]] | None = None,
+    title: str = "",
+) -> None:
+    """``designs.png``: every design parameter per iteration, as a fraction of its bounds
+    (``bounds``: name -> (low, high); without them, raw values), the source of each design
+    marked below."""
+    if not records:
+        return
+    import matplotlib.pyplot as plt
+
+    fig = design_history_figure(records, bounds, title)
+    _save(fig, path)
     plt.close(fig)
