@@ -36,3 +36,27 @@ def test_the_readme_and_the_docs_have_snippets():
 def test_snippet_runs(page, index, block, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     exec(compile(block, f"{page} python block {index}", "exec"), {"__name__": "docs_snippet"})
+
+
+def test_the_readme_set_up_is_cis_and_names_every_extra():
+    """The README's first command installs as ``.ci/run`` does (torch pinned first, then the
+    project with ``[dev]``), says how to choose torch's CPU or CUDA build, and names every
+    extra of pyproject.toml."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+
+    readme = (ROOT / "README.md").read_text()
+    first = next(line for line in readme.splitlines() if line.startswith("python3 -m venv"))
+    ci = (ROOT / ".ci" / "run").read_text()
+    pins = re.findall(r"pip install (?:-q )?(torch==[\d.]+)", ci)
+    assert pins and f'pip install {pins[0]} && pip install -e ".[dev]"' in first
+    assert "CPU build" in readme and "CUDA build" in readme
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"][
+        "optional-dependencies"
+    ]
+    named = readme[readme.index("Extras (") :].split("\n\n")[0]
+    for extra in extras:
+        assert f"`{extra}`" in named, extra
+    assert not any("moviepy" in req for req in extras["video"])  # c2bench.video needs imageio
