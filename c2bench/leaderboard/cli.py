@@ -224,9 +224,8 @@ def _dry_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from c2bench.leaderboard.report import ReportProblems, write_report
-
     from c2bench.leaderboard.reading import find_run_dirs
+    from c2bench.leaderboard.report import ReportProblems, write_report
 
     if not args.dir.is_dir():
         print(f"c2 bench report: error: {args.dir} is not a directory", file=sys.stderr)
