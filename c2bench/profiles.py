@@ -61,6 +61,12 @@ def load_profile(profile: str) -> tuple[str, dict[str, Any]]:
         name, values = path.stem, _read_profile_file(path)
     elif profile in available_profiles():
         name, values = profile, _read_profile_file(_profile_folder() / f"{profile}.toml")
+    elif path.suffix == ".toml" or len(path.parts) > 1:  # meant as a file: say what is wrong
+        what = "is not a file" if path.exists() else "does not exist"
+        raise ValueError(
+            f"profile file {profile!r} {what} (relative to {Path.cwd()}); the shipped "
+            f"profiles are {list(available_profiles())}"
+        )
     else:
         raise ValueError(
             f"unknown profile {profile!r}: choose one of {list(available_profiles())} "

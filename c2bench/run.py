@@ -222,6 +222,9 @@ class CoDesignRun:
         self.coverage["design_rows"] += 1
         add_design(self.history, self.bounds, record)
         self._checkpoint()
+        from c2bench.live import after_design  # the run's figures and scalars, live
+
+        after_design(self, record)
         if self._bar is not None:
             pop = record["eval_return_population"]
             self._bar.write(
@@ -340,9 +343,15 @@ def run_codesign(
     out_dir: Path | str,
     resume: bool = False,
     progress: bool = True,
+    threads: int | None = 1,
 ) -> dict[str, Any]:
-    """Run a co-design experiment to completion in ``out_dir``; see :class:`CoDesignRun`."""
-    return CoDesignRun(config, out_dir, resume=resume, progress=progress).run()
+    """Run a co-design experiment to completion in ``out_dir``; see :class:`CoDesignRun`.
+    ``threads``: torch's intra-op threads during the run, as ``c2 run --threads`` (``None``:
+    the caller's), the caller's count restored after (:mod:`c2bench.threads`)."""
+    from c2bench.threads import torch_threads
+
+    with torch_threads(threads):
+        return CoDesignRun(config, out_dir, resume=resume, progress=progress).run()
 
 
 __all__ = ["CoDesignRun", "Interrupted", "RunDataError", "run_codesign"]

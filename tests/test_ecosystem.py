@@ -4,9 +4,11 @@ fixed design sequences, Optuna studies a dashboard can show."""
 import hashlib
 import json
 import os
+import re
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import optuna
@@ -19,6 +21,7 @@ from c2bench import RunDirectory, resolve_config, resolve_run, run_codesign
 from c2bench.cli import main as c2_main
 from c2bench.history import HISTORY_STUDY
 
+REPO = Path(__file__).resolve().parents[1]
 TINY = {**BUDGET, "episodes_per_design": 1, "eval_episodes": 2}
 
 
@@ -48,6 +51,38 @@ def test_c2_eval_reproduces_the_recorded_returns_and_writes_a_video(smoke_run, c
     assert f"return {record['eval_returns'][0]:.4f}" in capsys.readouterr().out
     assert c2_main(["eval", str(smoke_run), "--design", "9"]) == 2
     assert "outside the finished iterations [0, 2]" in capsys.readouterr().err
+
+
+def test_c2_eval_video_is_one_file_with_a_progress_bar_and_small_frames(
+    smoke_run, capsys, tmp_path
+):
+    imageio = pytest.importorskip("imageio.v2")
+    folder = tmp_path / "videos"
+    video = folder / "best_hc.mp4"
+    assert c2_main(["eval", str(smoke_run), "--video", str(video)]) == 0
+    captured = capsys.readouterr()
+    assert sorted(p.name for p in folder.iterdir()) == ["best_hc.mp4"]  # no -episode-1 file
+    assert captured.out.count("video: ") == 1 and f"video: {video}" in captured.out
+    assert "video best_hc.mp4" in captured.err and "step" in captured.err  # the progress bar
+    episodes, steps = TINY["eval_episodes"], TINY["episode_length"]
+    frames = imageio.mimread(video, memtest=False)
+    # Both episodes in the one file, every 2nd step and each reset, at 320 x 240.
+    assert len(frames) == episodes * (1 + steps // 2)
+    assert frames[0].shape == (240, 320, 3)
+    reader = imageio.get_reader(video)
+    assert reader.get_meta_data()["fps"] == pytest.approx(20 / 2)  # the robot's time
+    reader.close()
+    # Every step at another size; bad sizes are refused in one line, nothing written.
+    assert c2_main(["eval", str(smoke_run), "--video", str(video), "--video-every", "1",
+                    "--video-size", "160x120", "--episodes", "1", "--no-progress"]) == 0  # fmt: skip
+    assert "video" not in capsys.readouterr().err
+    frames = imageio.mimread(video, memtest=False)
+    assert len(frames) == 1 + steps and frames[0].shape == (120, 160, 3)
+    assert c2_main(["eval", str(smoke_run), "--video", str(tmp_path / "x.mp4"),
+                    "--video-size", "big"]) == 2  # fmt: skip
+    assert "--video-size 'big' must be WIDTHxHEIGHT" in capsys.readouterr().err
+    assert not (tmp_path / "x.mp4").exists()
+    assert sorted(p.name for p in folder.iterdir()) == ["best_hc.mp4"]
 
 
 def test_the_history_study_holds_every_design_iteration(smoke_run):
@@ -181,6 +216,21 @@ def test_a_minari_dataset_of_a_run_loads_and_trains_td3bc(smoke_run, tmp_path, m
     assert any(not th.equal(a, b) for a, b in zip(before, model.actor.parameters(), strict=True))
 
 
+def test_export_dataset_to_a_relative_folder(smoke_run, tmp_path, monkeypatch, capsys):
+    """The documented ``c2 export-dataset RUN datasets/``: a path relative to the working folder."""
+    minari = pytest.importorskip("minari")
+    pytest.importorskip("h5py")
+    monkeypatch.chdir(tmp_path)
+    assert c2_main(["export-dataset", str(smoke_run), "datasets/"]) == 0, capsys.readouterr().err
+    assert "MINARI_DATASETS_PATH=datasets" in capsys.readouterr().out
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "datasets"))
+    dataset = minari.load_dataset("c2/C2HalfCheetah-c2-seed0-v0")
+    assert dataset.total_episodes == 4
+    assert not (
+        tmp_path / "datasets" / "c2" / "C2HalfCheetah-c2-seed0-v0" / "data" / "datasets"
+    ).exists()
+
+
 # ---------------------------------------------------------------------------- rendering
 HEADLESS = {"PATH": "/usr/bin"}
 
@@ -235,3 +285,90 @@ def test_rendering_works_headless_without_mujoco_gl(tmp_path):
     )  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split() == ["egl"]
+
+
+# ---------------------------------------------------------------------------- plug-in sweeps
+SWEEP_TINY = """
+[overrides]
+episode_length = 30
+design_iterations = 2
+n_initial_designs = 1
+initial_episodes = 1
+episodes_per_design = 1
+net_arch = [16, 16]
+batch_size = 16
+ind_updates_per_episode = 5
+pop_updates_per_episode = 5
+search_random_steps = 3
+search_bo_steps = 1
+surrogate_states = 4
+eval_episodes = 1
+"""
+
+
+def _docs_block(page: str, language: str, first_line: str) -> str:
+    """The fenced ``language`` block of a docs page whose text starts with ``first_line``."""
+    text = (REPO / "docs" / page).read_text()
+    blocks = re.findall(rf"```{language}\n(.*?)```", text, re.DOTALL)
+    (block,) = [b for b in blocks if b.startswith(first_line)]
+    return block
+
+
+def _c2_in(folder, *args):
+    """``python -m c2bench.cli ARGS`` in ``folder`` (the repository on the path, not ``folder``:
+    a plug-in module there must be found as ``--import`` finds it)."""
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    cmd = [sys.executable, "-m", "c2bench.cli", *args]
+    return subprocess.run(cmd, cwd=folder, capture_output=True, text=True, timeout=600, env=env)
+
+
+def test_the_documented_plugin_sweep_reaches_its_runs(tmp_path):
+    """docs/guides/leaderboard.md's my_methods.py and mine.toml, as written (a tiny budget added,
+    one run of the plug-in's method selected): the child run knows the method."""
+    (tmp_path / "my_methods.py").write_text(
+        _docs_block("guides/leaderboard.md", "python", "# my_methods.py")
+    )
+    toml = _docs_block("guides/leaderboard.md", "toml", 'name = "c2_tpe against c2"')
+    (tmp_path / "mine.toml").write_text(toml + SWEEP_TINY)
+    args = ["--import", "my_methods", "bench", "run", "mine.toml", "--out", "runs/mine"]
+    done = _c2_in(tmp_path, *args, "--method", "c2_tpe", "--seed", "0")
+    run_dir = tmp_path / "runs/mine/runs/C2Ant-v0/c2_tpe/seed0"
+    log = (run_dir / "bench.log").read_text() if (run_dir / "bench.log").exists() else ""
+    assert done.returncode == 0, done.stdout + done.stderr + log
+    assert "--import=my_methods" in log and "1 of 1 runs ok" in done.stdout
+    assert RunDirectory(run_dir).read_config()["method"] == "c2_tpe"
+    assert RunDirectory(run_dir).is_complete()
+
+
+def test_a_plugin_env_and_method_reach_a_sweeps_runs(tmp_path):
+    (tmp_path / "my_envs.py").write_text(
+        textwrap.dedent(
+            """
+            import gymnasium as gym
+
+            gym.register("MyCheetah-v0", entry_point="c2envs.half_cheetah:C2HalfCheetahEnv")
+            """
+        )
+    )
+    (tmp_path / "my_tpe.py").write_text(
+        textwrap.dedent(
+            """
+            from c2algos.codesign import MethodSpec, register_method
+
+            register_method(
+                MethodSpec("my_tpe", "C2 with TPE", "adaptive_bc", "td3bc", "bo", sampler="tpe")
+            )
+            """
+        )
+    )
+    experiment = 'name = "plug-ins"\nprofile = "smoke"\nenvs = ["MyCheetah-v0"]\n'
+    (tmp_path / "p.toml").write_text(experiment + 'methods = ["my_tpe"]\nseeds = 1\n' + SWEEP_TINY)
+    imports = ["--import", "my_envs", "--import=my_tpe"]
+    done = _c2_in(tmp_path, *imports, "bench", "run", "p.toml", "--out", "sweep")
+    run_dir = tmp_path / "sweep/runs/MyCheetah-v0/my_tpe/seed0"
+    assert done.returncode == 0, done.stdout + done.stderr + (run_dir / "bench.log").read_text()
+    config = RunDirectory(run_dir).read_config()
+    assert (config["env_id"], config["method"]) == ("MyCheetah-v0", "my_tpe")
+    # Without the plug-ins the same sweep stops at its own check, before any run starts.
+    done = _c2_in(tmp_path, "bench", "run", "p.toml", "--out", "sweep2")
+    assert done.returncode == 2 and not (tmp_path / "sweep2").exists()

@@ -9,7 +9,9 @@
 
 ``c2 bench run`` runs every planned run of the experiment file (schema and layout in
 :mod:`c2bench.leaderboard.experiment`) as a ``c2 run`` subprocess under ``DIR/runs``, skipping
-complete runs and resuming the others, and prints a line per finished design iteration.
+complete runs and resuming the others, and prints a line per finished design iteration;
+``c2 --import MODULE bench run ...`` hands ``--import=MODULE`` on to every run it launches (a
+plug-in's methods and envs).
 Exit status: 0 all ran, 1 a run failed (after all the others ran), 2 bad input, 3 another
 ``c2 bench run`` holds ``DIR``, 130 interrupted (Ctrl-C or SIGTERM: queued runs are not
 started, running ones stop at a checkpoint; the same command continues). ``c2 bench report``
@@ -18,9 +20,9 @@ aggregates whatever run directories exist under ``DIR`` (complete or partial) in
 problem with the run directories (a file that does not read, a run whose place, files and
 experiment disagree: :mod:`~c2bench.leaderboard.consistency`) under "Problems" and on stderr,
 each such run left out; with ``--strict`` a problem is an error (exit 1, nothing written);
-``--complete-only`` leaves out the runs still in progress. ``c2 bench retrain`` trains each
-complete run's chosen design from scratch (:mod:`~c2bench.leaderboard.retrain`). Without the
-``c2`` script:
+``--complete-only`` leaves out the runs still in progress; a folder with no run under it is an
+error (exit 2, nothing written). ``c2 bench retrain`` trains each complete run's chosen design
+from scratch (:mod:`~c2bench.leaderboard.retrain`). Without the ``c2`` script:
 ``python -m c2bench.leaderboard.cli bench run ...``.
 """
 
@@ -92,6 +94,17 @@ def add_bench_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
         help="run nothing: list the selected runs (complete, partial, not started) and the time "
         "left at the pace of the complete runs; reads only, so it can run beside the sweep",
     )
+    run.add_argument(
+        "--timed-by",
+        dest="timed_by",
+        action="append",
+        type=Path,
+        default=[],
+        metavar="DIR",
+        help="with --dry-run: time the runs also by the complete runs of another sweep "
+        "directory of the same experiment (e.g. benchmarks/results/tenth, made on its CPU); "
+        "repeatable",
+    )
     run.set_defaults(func=_cmd_run)
     report = sub.add_parser("report", help="aggregate the runs under DIR into the leaderboard")
     report.add_argument("dir", type=Path, help="sweep directory (the --out of bench run)")
@@ -113,8 +126,14 @@ def add_bench_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
     return bench
 
 
+def _imports(args: argparse.Namespace) -> list[str]:
+    """The plug-in modules of ``c2 --import MODULE bench ...`` (none from this module's main)."""
+    return list(getattr(args, "imports", None) or [])
+
+
 def _resume_hint(args: argparse.Namespace) -> str:
-    argv = ["c2", "bench", "run", str(args.experiment), "--out", str(args.out)]
+    argv = ["c2", *(f"--import={m}" for m in _imports(args)), "bench", "run"]
+    argv += [str(args.experiment), "--out", str(args.out)]
     if args.workers is not None:
         argv += ["--workers", str(args.workers)]
     if args.launcher != "local":
@@ -147,6 +166,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             args.out,
             workers=args.workers,
             launcher=args.launcher,
+            imports=_imports(args),
             **_selection(args),
         )
     except RunLockedError as err:
@@ -196,19 +216,31 @@ def _dry_run(args: argparse.Namespace) -> int:
     # Every run is read once; the complete ones of the whole sweep time the selected ones.
     everything = {run.spec.label: run for run in sweep_status(experiment, args.out)}
     runs = [everything[spec.label] for spec in selected]
+    timed = list(everything.values())
+    for other in args.timed_by:  # another sweep's complete runs set the pace too
+        if not other.is_dir():
+            print(f"c2 bench run: error: --timed-by {other} is not a directory", file=sys.stderr)
+            return EXIT_INPUT
+        timed += [r for r in sweep_status(experiment, other) if r.status == "complete"]
     workers = args.workers or os.cpu_count() or 1
-    lines = describe_status(
-        runs, list(everything.values()), workers if args.launcher == "local" else 1
-    )
+    lines = describe_status(runs, timed, workers if args.launcher == "local" else 1)
     print("\n".join(lines))
     return 0
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    from c2bench.leaderboard.reading import find_run_dirs
     from c2bench.leaderboard.report import ReportProblems, write_report
 
     if not args.dir.is_dir():
         print(f"c2 bench report: error: {args.dir} is not a directory", file=sys.stderr)
+        return EXIT_INPUT
+    if not find_run_dirs(args.dir):
+        print(
+            f"c2 bench report: error: no runs under {args.dir} (no folder holds a run's "
+            "config.json, designs.jsonl or summary.json): nothing written",
+            file=sys.stderr,
+        )
         return EXIT_INPUT
     try:
         _check_writable(args.dir, plots=not args.no_plots)  # before anything is written
