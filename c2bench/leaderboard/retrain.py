@@ -224,11 +224,18 @@ def retrain_results(
     n_random: int = 3,
     overrides: dict[str, Any] | None = None,
     log: Callable[[str], None] = print,
+    threads: int | None = 1,
 ) -> int:
     """Retrain every complete run's chosen design under ``root`` and each robot's references.
 
-    Returns the number of designs trained now (the ones already done are skipped).
+    ``threads``: torch's thread count for the training (1, as each run of ``c2 bench run``;
+    ``None``: leave it). Returns the number of designs trained now (the ones already done are
+    skipped).
     """
+    if threads is not None:
+        import torch
+
+        torch.set_num_threads(threads)
     root = Path(root)
     experiment, _ = read_experiment(root)
     runs, _ = read_runs(root, experiment)
