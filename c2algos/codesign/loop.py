@@ -415,7 +415,8 @@ class CoDesign:
         cfg, p, trainer = self.config, self.progress, self.trainer
         start = time.perf_counter()
         seeds = eval_seeds(cfg, p.iteration)
-        returns = trainer.evaluate(seeds)
+        episodes = trainer.evaluate_episodes(seeds)
+        returns = [float(e["episode_return"]) for e in episodes]
         population = None
         if cfg.eval_population and trainer.population is not None:
             population = trainer.evaluate(seeds, model=trainer.population)
@@ -427,6 +428,8 @@ class CoDesign:
             "eval_return": float(np.mean(returns)),
             "eval_returns": returns,
             "eval_seeds": seeds,
+            # per evaluation episode, the sum of each reward term the env reports in info
+            "eval_reward_terms": [e["reward_terms"] for e in episodes],
             "eval_return_population": None if population is None else float(np.mean(population)),
             "episodes": self.episodes_for(p.iteration),
             "env_steps": p.env_steps,

@@ -63,12 +63,17 @@ def rollout(
     ``noise = (rng, std)`` the TD3 family adds N(0, std) and SAC samples its own policy. A
     transition whose step reported ``info["physics_error"]`` is dropped: its next state is not
     a real state of the robot. ``c2 eval`` replays an evaluation through this same function.
+    A deterministic episode (no ``noise``: an evaluation) also sums each reward term the env
+    reports in ``info`` (the finite numbers under keys ``reward_*``: Gymnasium's
+    ``reward_forward``, ``reward_ctrl``, ``reward_survive``, ...) into ``chunk["reward_terms"]``
+    (a dict, not an array: training episodes, whose transitions are stored, have none).
     """
     policy = model.policy
     stochastic = noise is not None and isinstance(model, SAC)
     obs, _ = env.reset(seed=seed)
     rows: dict[str, list] = defaultdict(list)
     ret, length = 0.0, 0
+    terms: dict[str, float] = defaultdict(float)
     while True:
         action, _ = model.predict(obs, deterministic=not stochastic)
         scaled = policy.scale_action(action)
@@ -79,6 +84,10 @@ def rollout(
         next_obs, reward, terminated, truncated, info = env.step(policy.unscale_action(scaled))
         ret += float(reward)
         length += 1
+        if noise is None and "physics_error" not in info:
+            for key, value in info.items():
+                if key.startswith("reward_") and isinstance(value, int | float | np.floating):
+                    terms[key] += float(value)
         if "physics_error" not in info:
             rows["observations"].append(obs)
             rows["next_observations"].append(next_obs)
@@ -92,6 +101,8 @@ def rollout(
     chunk = {k: np.asarray(v, dtype=np.float32) for k, v in rows.items()}
     chunk["episode_return"] = np.float64(ret)
     chunk["episode_length"] = np.int64(length)
+    if noise is None:
+        chunk["reward_terms"] = dict(terms)  # type: ignore[assignment]
     return chunk
 
 
@@ -235,7 +246,13 @@ class ConcurrentTrainer:
 
     def evaluate(self, seeds: list[int], model: BaseAlgorithm | None = None) -> list[float]:
         """Deterministic returns of ``model`` (default: the individual) on the current design."""
-        return [float(self.rollout(s, model=model, explore=False)["episode_return"]) for s in seeds]
+        return [float(r["episode_return"]) for r in self.evaluate_episodes(seeds, model)]
+
+    def evaluate_episodes(
+        self, seeds: list[int], model: BaseAlgorithm | None = None
+    ) -> list[Chunk]:
+        """The deterministic episodes of :meth:`evaluate`, with their ``reward_terms``."""
+        return [self.rollout(s, model=model, explore=False) for s in seeds]
 
     def surrogate(self, n_states: int, rng: np.random.Generator) -> QSurrogate:
         """The Q-surrogate on ``n_states`` initial states drawn from D_init."""

@@ -380,6 +380,51 @@ class RetrainStats:
     vs_random: dict[str, Interval | None] = field(default_factory=dict)  # P(choice > random)
 
 
+SURVIVAL_TERMS = ("reward_survive", "reward_healthy", "reward_constant")  # per step alive
+FORWARD_TERMS = ("reward_forward",)
+
+
+@dataclass
+class ReturnTerms:
+    """What the later designs' evaluation returns of one method are made of (from the
+    ``eval_reward_terms`` of ``designs.jsonl``): per seed, the mean per evaluation episode of
+    the forward-progress term, the survival term (healthy / constant reward) and the rest."""
+
+    forward: dict[int, float]
+    survival: dict[int, float]
+    other: dict[int, float]
+    total: dict[int, float]
+
+    def share(self, part: dict[int, float]) -> float | None:
+        """``part``'s share of the return, over every seed's episodes (None: no return)."""
+        total = sum(self.total.values())
+        return None if total == 0 else sum(part.values()) / total
+
+
+def return_terms(methods: dict[str, MethodStats]) -> dict[str, ReturnTerms]:
+    """The :class:`ReturnTerms` of every method whose later designs recorded reward terms."""
+    out = {}
+    for m, s in methods.items():
+        sums: dict[str, dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
+        for run in s.runs:
+            for d in run.designs:
+                if d.get("source") == "initial" or not isinstance(d.get("eval_reward_terms"), list):
+                    continue
+                for terms in d["eval_reward_terms"]:
+                    if not isinstance(terms, dict) or not all(finite(v) for v in terms.values()):
+                        continue
+                    fwd = sum(v for k, v in terms.items() if k in FORWARD_TERMS)
+                    alive = sum(v for k, v in terms.items() if k in SURVIVAL_TERMS)
+                    total = sum(terms.values())
+                    for part, v in (("f", fwd), ("s", alive), ("o", total - fwd - alive)):
+                        sums[part][run.seed].append(v)
+                    sums["t"][run.seed].append(total)
+        if sums:
+            mean = {p: {k: float(np.mean(v)) for k, v in sums[p].items()} for p in "fsot"}
+            out[m] = ReturnTerms(mean["f"], mean["s"], mean["o"], mean["t"])
+    return out
+
+
 @dataclass
 class Table:
     """Everything the leaderboard says about the runs of one group and env at one budget."""
@@ -405,6 +450,7 @@ class Table:
     probe_comparisons: list[PairCheck] = field(default_factory=list)
     variant: str = ""  # what sets it apart from the other budgets of its group and env
     retrain: RetrainStats | None = None
+    return_terms: dict[str, ReturnTerms] = field(default_factory=dict)
 
     @property
     def title(self) -> str:
@@ -1038,6 +1084,7 @@ def build_table(
         probe_comparisons=probe_comparisons(env_id, probe),
         variant=variant,
         retrain=None if ablation or not retrains else retrain_stats(methods, *retrains, env_id),
+        return_terms=return_terms(methods),
     )
 
 

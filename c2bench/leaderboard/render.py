@@ -634,6 +634,8 @@ def _table_section(report: Report, table: Table, images: list[Path], level: str)
         lines += [*_comparison_table(table), ""]
     if table.retrain is not None:
         lines += _retrain_section(table)
+    if table.return_terms:
+        lines += _terms_section(table)
     if table.budget_matched is not None:
         lines += ["#### Budget-matched: best evaluation return so far against env steps", ""]
         lines += [
@@ -737,6 +739,40 @@ RETRAIN_NOTE = (
     "the probability that a run's retrained choice beats the default design's / a random "
     "design's retrained return, with a 95 % bootstrap interval."
 )
+
+
+TERMS_NOTE = (
+    "From the `eval_reward_terms` of `designs.jsonl` (runs made before the field existed have "
+    "none): the evaluation episodes of the later designs, each return split into the terms the "
+    "env reports in `info`: `forward` (`reward_forward`, forward progress), `survival` (the "
+    "per-step reward for staying alive: `reward_survive`, or the quadruped's "
+    "`reward_constant`) and `other` (control and contact costs). Per episode, mean ± std over "
+    "seeds; `survival share` / `forward share`: that term's sum over the shown episodes over "
+    "the sum of their returns."
+)
+
+
+def _terms_section(table: Table) -> list[str]:
+    def share(v: float | None) -> str:
+        return "–" if v is None else f"{100 * v:.0f} %"
+
+    rows = [
+        [
+            m,
+            str(len(t.total)),
+            _fmt(cell(list(t.total.values()))),
+            _fmt(cell(list(t.forward.values()))),
+            _fmt(cell(list(t.survival.values()))),
+            _fmt(cell(list(t.other.values()))),
+            share(t.share(t.survival)),
+            share(t.share(t.forward)),
+        ]
+        for m, t in table.return_terms.items()
+    ]
+    header = ["Method", "seeds", "return", "forward", "survival", "other", "survival share",
+              "forward share"]  # fmt: skip
+    lines = ["#### What a later design's evaluation return is made of", "", TERMS_NOTE, ""]
+    return lines + [*_table(header, rows), ""]
 
 
 def _retrain_section(table: Table) -> list[str]:
@@ -869,6 +905,18 @@ def report_to_dict(report: Report) -> dict[str, Any]:
             }
             for m, b in t.betas.items()
         }
+        if t.return_terms:
+            entry["return_terms"] = {
+                m: {
+                    "forward": _seeds(r.forward),
+                    "survival": _seeds(r.survival),
+                    "other": _seeds(r.other),
+                    "return": _seeds(r.total),
+                    "survival_share": r.share(r.survival),
+                    "forward_share": r.share(r.forward),
+                }
+                for m, r in t.return_terms.items()
+            }
         if t.retrain is not None:
             entry["retrain"] = {
                 "chosen": {m: _seeds(v) for m, v in t.retrain.methods.items()},
