@@ -19,9 +19,10 @@ runs of each (group, method):
 
 ``--rule NAME`` replays the same returns through another rule (the run's other settings kept),
 e.g. the default ``"derived"`` on runs made with ``"relative"``: a counterfactual, since the
-returns were produced under the run's own beta. The accumulating rules (``"derived"``,
-``"paper"``, ``"zhao"``) do not split into two additive terms: P and D are left blank, and the
-replay column compares with the log only for the run's own rule.
+returns were produced under the run's own beta. Rules are looked up by name in
+:data:`c2algos.beta.RULE_CLASSES`; those that are not ``additive`` (the accumulating
+``"derived"``, ``"paper"``, ``"zhao"``) do not split into two terms: P and D are left blank, and
+the replay column compares with the log only for the run's own rule.
 
     python benchmarks/beta_terms.py benchmarks/results/ablations benchmarks/results/tenth
     python benchmarks/beta_terms.py benchmarks/results/tenth --rule derived
@@ -37,12 +38,10 @@ from pathlib import Path
 
 import numpy as np
 
-from c2algos.beta import RULES
+from c2algos.beta import RULE_CLASSES, RULES
 from c2algos.codesign import METHODS
 from c2bench import RunSettings
 from c2bench.leaderboard.reading import RunRecord, read_experiment, read_runs
-
-ADDITIVE_RULES = ("relative", "official")  # beta = beta_init + P + D
 
 
 def replay(
@@ -63,7 +62,7 @@ def replay(
         beta_rule=rule or config.beta_rule,
         beta_target_return=config.beta_target_return if target_return is None else target_return,
     )
-    additive = config.beta_rule in ADDITIVE_RULES
+    additive = RULE_CLASSES[config.beta_rule].additive  # beta = beta_init + P + D
     rows = [r for r in run.episodes if r["collector"] == "individual" and r.get("beta") is not None]
     if not rows:
         return None

@@ -10,6 +10,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from c2algos import AdaptiveBCTD3, BetaController
+from c2algos.beta import BetaRule
 
 SMALL = dict(policy_kwargs=dict(net_arch=[32, 32]), seed=0)
 
@@ -280,10 +281,11 @@ def test_invalid_arguments_name_the_parameter(kwargs, name):
 
 
 def test_state_dict_and_pickle_round_trip():
-    for c in (
-        BetaController(kp=0.01, kd=0.02, target_return=10.0, rule="zhao", return_scale=5.0),
-        BetaController(kp=0.2, ema_coef=0.3),
+    for config in (
+        dict(kp=0.01, kd=0.02, target_return=10.0, rule="zhao", return_scale=5.0),
+        dict(kp=0.2, ema_coef=0.3),
     ):
+        c = BetaController(**config)
         run(c, [3.0, 12.0, 7.0])
         restored = BetaController(target_return=0.0, rule="paper")
         restored.load_state_dict(c.state_dict())
@@ -292,7 +294,109 @@ def test_state_dict_and_pickle_round_trip():
             assert other.state_dict() == c.state_dict()
         assert restored.update(4.0) == unpickled.update(4.0) == c.update(4.0)
         c.reset()
-        assert (c.beta, c.last_return, c.reference, c.n_updates) == (c.beta_init, None, None, 0)
+        assert (c.beta, c.last_return, c.n_updates) == (c.beta_init, None, 0)
+        assert c.state_dict() == BetaController(**config).state_dict()  # the rule's state too
+
+
+def test_every_rule_is_one_registered_class_that_cites_its_equation():
+    from c2algos.beta import RULE_CLASSES, RULES, BetaRule
+
+    assert (
+        list(RULES)
+        == list(RULE_CLASSES)
+        == [
+            "derived",
+            "relative",
+            "paper",
+            "zhao",
+            "official",
+            "fixed",
+        ]
+    )
+    for name, rule in RULE_CLASSES.items():
+        assert issubclass(rule, BetaRule) and rule.name == name and RULES[name] == rule.summary
+        assert "Eq. 1" in rule.__doc__ and f'``"{name}"``' in rule.__doc__
+        assert BetaController(rule=name, target_return=0.0).rule == name
+
+
+class Halving(BetaRule):
+    """beta halves after every episode above the last one; it counts the episodes."""
+
+    name = "halving"
+    summary = "test: beta halves after every improving episode"
+    default_gains = (0.5, 0.0)
+    state_keys = ("n_seen",)
+
+    def __init__(self, controller):
+        super().__init__(controller)
+        self.n_seen = 0
+
+    def update(self, episode_return):
+        self.n_seen += 1
+        last = self.controller.last_return
+        if last is not None and episode_return > last:
+            return self.controller.beta * self.controller.kp
+        return self.controller.beta
+
+
+@pytest.fixture
+def halving_rule():
+    """Halving registered for one test, then the registry as it was."""
+    from c2algos.beta import RULE_CLASSES, RULES, register_rule
+
+    saved = dict(RULE_CLASSES), dict(RULES)
+    register_rule(Halving)
+    yield Halving
+    for registry, before in zip((RULE_CLASSES, RULES), saved, strict=True):
+        registry.clear()
+        registry.update(before)
+
+
+def test_a_registered_rule_is_used_by_the_controller(halving_rule):
+    from c2algos.beta import register_rule
+
+    c = BetaController(rule="halving", beta_init=0.8)
+    assert (c.kp, c.kd) == (0.5, 0.0)  # the rule's default gains
+    assert run(c, [1.0, 2.0, 1.5, 3.0]) == [0.8, 0.4, 0.4, 0.2]
+    assert c.n_seen == 4 and c.state_dict()["n_seen"] == 4
+    restored = pickle.loads(pickle.dumps(c))
+    assert restored.state_dict() == c.state_dict() and restored.update(4.0) == 0.1
+    c.start_design()  # a rule that does not remember the run forgets everything
+    assert (c.beta, c.n_seen, c.last_return) == (0.8, 0, None)
+    with pytest.raises(ValueError, match="already registered"):
+        register_rule(Halving)
+
+
+def test_a_registered_rule_is_allowed_by_the_config(halving_rule):
+    from c2algos.codesign import RunConfig
+    from c2algos.codesign.config import field_docs
+
+    assert "'halving'" in field_docs()["beta_rule"]
+    config = RunConfig.from_dict({"beta_rule": "halving", "beta_init": 0.6})
+    controller = config.beta_controller()
+    assert controller.rule == "halving" and controller.update(0.0) == 0.6
+    assert controller.update(1.0) == pytest.approx(0.6 * 0.5)  # the rule's default Kp
+
+
+def test_a_rule_that_is_not_registered_is_refused_by_the_config():
+    from c2algos.codesign import RunConfig
+
+    with pytest.raises(ValueError, match=r"beta_rule = 'halving' must be one of \['derived'"):
+        RunConfig.from_dict({"beta_rule": "halving"})
+
+
+def test_a_state_of_the_flat_format_loads():
+    # The state (and pickle) of 0.3.0 and before: every rule's state keys, whatever the rule.
+    c = BetaController()
+    run(c, [0.0, 50.0, 100.0])
+    c.start_design()
+    old = dict(c.state_dict(), reference=None)
+    restored = BetaController(rule="relative")
+    restored.load_state_dict(old)
+    assert restored.state_dict() == c.state_dict() and restored.run_best == 100.0
+    unpickled = BetaController.__new__(BetaController)
+    unpickled.__setstate__(old)
+    assert unpickled.update(90.0) == c.update(90.0)
 
 
 def make_model(env="Pendulum-v1", **kwargs):
