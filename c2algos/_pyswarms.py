@@ -7,11 +7,14 @@ replaces the root logger's handlers with its own at level INFO, one of them a fi
 environment variable ``LOG_CFG`` names, where one is set; :func:`quiet` names a config that
 changes nothing while pyswarms is imported and its optimisers are built, so a user's logging
 stays as it was and no file appears. A ``LOG_CFG`` the user set is left to do what they chose.
+:func:`warnings_only` keeps pyswarms' INFO lines quiet while an optimisation runs and puts its
+logger's level back after.
 """
 
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 from collections.abc import Iterator
 from importlib import resources
@@ -31,3 +34,17 @@ def quiet() -> Iterator[None]:
             yield
         finally:
             del os.environ["LOG_CFG"]
+
+
+@contextlib.contextmanager
+def warnings_only() -> Iterator[None]:
+    """pyswarms' logger at WARNING inside the block (also a decorator: ``@warnings_only()``),
+    and at the level it had after: its INFO line per optimisation is not printed, and the
+    process's logging is left as it was."""
+    logger = logging.getLogger("pyswarms")
+    previous = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        logger.setLevel(previous)

@@ -5,17 +5,30 @@ Checked against Stable-Baselines3 2.9.2 (``pyproject.toml`` requires
 one, only this module changes, and ``tests/test_architecture.py`` (each access on stock SB3
 TD3), ``tests/test_offline.py`` and ``tests/test_bcq.py`` (save/load, ``learn_offline``) fail
 first. Each access says why c2algos needs it.
+
+Two kinds: functions that read or set a private field or call a private method of a model,
+policy or buffer; and the classes at the end (:class:`AlgorithmHooks`, :class:`EpisodeEnds`,
+:class:`PolicyHooks`, :class:`BufferHooks`), for the private hooks that SB3 itself calls and
+an algorithm of c2algos overrides: the class answers SB3's call with a method of c2algos' own
+name, which the algorithm defines. ``tests/test_architecture.py`` checks that no other module
+touches a private name of SB3 (read from SB3's own classes).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import TypeVar
+from collections.abc import Callable, Iterable
+from typing import Any, TypeVar
 
 import numpy as np
+import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.buffers import BaseBuffer, ReplayBuffer
+from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import MaybeCallback, PyTorchObs, Schedule
 from stable_baselines3.common.utils import configure_logger
+from stable_baselines3.common.vec_env import VecNormalize
 
 Algorithm = TypeVar("Algorithm", bound=type[BaseAlgorithm])
 
@@ -73,3 +86,154 @@ def saves_torch_state(*names: str) -> Callable[[Algorithm], Algorithm]:
         return cls
 
     return decorate
+
+
+# ------------------------------------------------------------------ private calls and fields
+def vec_normalize_env(model: BaseAlgorithm) -> VecNormalize | None:
+    """The model's ``VecNormalize`` wrapper, if its env has one (``_vec_normalize_env``): replay
+    samples are normalised with it, and raw rewards read from it."""
+    return model._vec_normalize_env
+
+
+def update_learning_rate(model: BaseAlgorithm, optimizers: Iterable[th.optim.Optimizer]) -> None:
+    """Set the optimisers' learning rate from the schedule (``_update_learning_rate``), as SB3's
+    own ``train()`` does first."""
+    model._update_learning_rate(list(optimizers))
+
+
+def init_callback(model: BaseAlgorithm, callback: MaybeCallback) -> BaseCallback:
+    """SB3's callback(s) made one callback bound to the model (``_init_callback``), as
+    ``learn()`` does: ``learn_offline`` runs callbacks without ``learn()``."""
+    return model._init_callback(callback)
+
+
+def dummy_schedule(policy: BasePolicy) -> Schedule:
+    """The placeholder learning-rate schedule SB3 saves with a policy's constructor arguments
+    (``_dummy_schedule``: the optimisers are rebuilt from the algorithm's schedule on load)."""
+    return policy._dummy_schedule
+
+
+def normalize_obs(buffer: BaseBuffer, obs: np.ndarray, env: VecNormalize | None) -> np.ndarray:
+    """A buffer's observations normalised by ``env`` if it is given (``_normalize_obs``)."""
+    return buffer._normalize_obs(obs, env)
+
+
+def normalize_reward(
+    buffer: BaseBuffer, reward: np.ndarray, env: VecNormalize | None
+) -> np.ndarray:
+    """A buffer's rewards normalised by ``env`` if it is given (``_normalize_reward``)."""
+    return buffer._normalize_reward(reward, env)
+
+
+# ------------------------------------------------------------------ private hooks SB3 calls
+# An algorithm, policy or buffer of c2algos lists one of these classes among its bases, right
+# before SB3's class: SB3's calls to its private hook land here and go on to this package's name
+# for it, which the class overrides (its super() call reaches SB3's own hook).
+
+
+class AlgorithmHooks:
+    """An algorithm's private SB3 hooks under c2algos' names.
+
+    ===============================  ===========================  =============================
+    SB3 calls                        the algorithm overrides      when
+    ===============================  ===========================  =============================
+    ``_setup_model()``               ``_build_model()``           construction, ``load()``
+    ``_excluded_save_params()``      ``_unsaved_attributes()``    ``save()``
+    ===============================  ===========================  =============================
+    """
+
+    def _setup_model(self) -> None:
+        self._build_model()
+
+    def _build_model(self) -> None:
+        """Build networks and optimisers (SB3's own by default)."""
+        super()._setup_model()  # type: ignore[misc]
+
+    def _excluded_save_params(self) -> list[str]:
+        return self._unsaved_attributes()
+
+    def _unsaved_attributes(self) -> list[str]:
+        """The attributes ``save()`` leaves out of the pickled data (SB3's list by default)."""
+        return super()._excluded_save_params()  # type: ignore[misc]
+
+
+class EpisodeEnds:
+    """``learn()`` calls ``self.on_episode_end(episode_return)`` for every finished episode.
+
+    Every episode of every sub-env that ends (terminated or truncated) in SB3's rollout counts;
+    its return is summed from the raw rewards (before any ``VecNormalize``), so no ``Monitor`` is
+    needed. SB3's private ``_setup_learn`` says where the env is reset (then partial returns
+    belong to no episode) and ``_store_transition`` sees each step's rewards and dones.
+    """
+
+    # Running return of each sub-env's current episode in learn().
+    _episode_returns: np.ndarray | None = None
+
+    def _setup_learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        reset_num_timesteps: bool = True,
+        tb_log_name: str = "run",
+        progress_bar: bool = False,
+    ) -> tuple[int, BaseCallback]:
+        # SB3 resets the env exactly in this case; partial returns then belong to no episode.
+        env_reset = reset_num_timesteps or self._last_obs is None  # type: ignore[attr-defined]
+        result = super()._setup_learn(  # type: ignore[misc]
+            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
+        )
+        if env_reset or self._episode_returns is None:
+            self._episode_returns = np.zeros(self.env.num_envs)  # type: ignore[attr-defined]
+        return result
+
+    def _store_transition(
+        self,
+        replay_buffer: ReplayBuffer,
+        buffer_action: np.ndarray,
+        new_obs: np.ndarray | dict[str, np.ndarray],
+        reward: np.ndarray,
+        dones: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        normalizer = self._vec_normalize_env  # type: ignore[attr-defined]
+        raw_reward = reward if normalizer is None else normalizer.get_original_reward()
+        super()._store_transition(  # type: ignore[misc]
+            replay_buffer, buffer_action, new_obs, reward, dones, infos
+        )
+        self._episode_returns += raw_reward
+        for env_idx in np.flatnonzero(dones):
+            self.on_episode_end(float(self._episode_returns[env_idx]))  # type: ignore[attr-defined]
+            self._episode_returns[env_idx] = 0.0
+
+
+class PolicyHooks:
+    """A policy's private SB3 hooks under c2algos' names.
+
+    ===================================  ==============================  ======================
+    SB3 calls                            the policy defines              when
+    ===================================  ==============================  ======================
+    ``_predict(obs, deterministic)``     ``_predict_action(...)``        ``predict()``
+    ``_get_constructor_parameters()``    ``_constructor_parameters()``   ``save()``, ``load()``
+    ===================================  ==============================  ======================
+    """
+
+    def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        return self._predict_action(observation, deterministic)  # type: ignore[attr-defined]
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        return self._constructor_parameters()
+
+    def _constructor_parameters(self) -> dict[str, Any]:
+        """The arguments that rebuild the policy (SB3's by default)."""
+        return super()._get_constructor_parameters()  # type: ignore[misc]
+
+
+class BufferHooks:
+    """A replay buffer's private SB3 hook: ``sample()`` calls ``_get_samples(batch_inds, env)``,
+    which lands on the buffer's ``_samples(batch_inds, env)`` (SB3's by default)."""
+
+    def _get_samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> Any:
+        return self._samples(batch_inds, env)
+
+    def _samples(self, batch_inds: np.ndarray, env: VecNormalize | None = None) -> Any:
+        return super()._get_samples(batch_inds, env)  # type: ignore[misc]

@@ -12,26 +12,24 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-from stable_baselines3.common.buffers import ReplayBuffer
-from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
+from stable_baselines3.common.type_aliases import GymEnv
 from stable_baselines3.td3.policies import TD3Policy
 
+import c2algos._sb3 as _sb3
 from c2algos.beta import BetaController
 from c2algos.td3bc import BCRegularisedTD3
 
 __all__ = ["AdaptiveBCTD3"]
 
 
-class AdaptiveBCTD3(BCRegularisedTD3):
+class AdaptiveBCTD3(_sb3.EpisodeEnds, BCRegularisedTD3):
     """TD3 whose actor loss carries ``beta * (pi(s) - a)^2`` on its own replay data (Eq. 12).
 
     ``beta`` is ``model.beta_controller.beta``. In ``learn()``, every finished episode of every
-    sub-env updates it with that episode's return, summed here from the raw rewards (before any
-    ``VecNormalize``) so no ``Monitor`` wrapper is needed; an episode ends on termination or
-    truncation. Code that runs its own rollouts (the co-design loop) calls :meth:`on_episode_end`
-    instead. Both log ``train/beta``.
+    sub-env updates it with that episode's return, summed from the raw rewards (before any
+    ``VecNormalize``, :class:`c2algos._sb3.EpisodeEnds`) so no ``Monitor`` wrapper is needed; an
+    episode ends on termination or truncation. Code that runs its own rollouts (the co-design
+    loop) calls :meth:`on_episode_end` instead. Both log ``train/beta``.
 
     Args:
         policy: the policy model to use (``"MlpPolicy"``, ...).
@@ -61,8 +59,6 @@ class AdaptiveBCTD3(BCRegularisedTD3):
         elif isinstance(beta_controller, dict):
             beta_controller = BetaController(**beta_controller)
         self.beta_controller = beta_controller
-        # Running return of each sub-env's current episode in learn().
-        self._episode_returns: np.ndarray | None = None
         super().__init__(policy, env, q_normaliser=q_normaliser, **kwargs)
 
     @property
@@ -84,41 +80,3 @@ class AdaptiveBCTD3(BCRegularisedTD3):
         beta = self.beta_controller.update(episode_return)
         self.logger.record("train/beta", beta)
         return beta
-
-    def _setup_learn(
-        self,
-        total_timesteps: int,
-        callback: MaybeCallback = None,
-        reset_num_timesteps: bool = True,
-        tb_log_name: str = "run",
-        progress_bar: bool = False,
-    ) -> tuple[int, BaseCallback]:
-        # SB3 resets the env exactly in this case; partial returns then belong to no episode.
-        env_reset = reset_num_timesteps or not self.rollout_started
-        result = super()._setup_learn(
-            total_timesteps, callback, reset_num_timesteps, tb_log_name, progress_bar
-        )
-        if env_reset or self._episode_returns is None:
-            self._episode_returns = np.zeros(self.env.num_envs)
-        return result
-
-    def _store_transition(
-        self,
-        replay_buffer: ReplayBuffer,
-        buffer_action: np.ndarray,
-        new_obs: np.ndarray | dict[str, np.ndarray],
-        reward: np.ndarray,
-        dones: np.ndarray,
-        infos: list[dict[str, Any]],
-    ) -> None:
-        # Eq. 13's R_target is in the env's return units: accumulate rewards before VecNormalize.
-        raw_reward = (
-            reward
-            if self._vec_normalize_env is None
-            else self._vec_normalize_env.get_original_reward()
-        )
-        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
-        self._episode_returns += raw_reward
-        for env_idx in np.flatnonzero(dones):
-            self.on_episode_end(float(self._episode_returns[env_idx]))
-            self._episode_returns[env_idx] = 0.0

@@ -30,6 +30,7 @@ from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from torch import nn
 from torch.nn import functional as F
 
+import c2algos._sb3 as _sb3
 from c2algos._sb3 import saves_torch_state
 from c2algos.bcq_policies import VAE, BCQPolicy, MlpPolicy, PerturbationActor
 from c2algos.offline import OfflineMixin
@@ -39,7 +40,7 @@ __all__ = ["BCQ"]
 
 
 @saves_torch_state("policy", "actor.optimizer", "critic.optimizer", "vae.optimizer")
-class BCQ(PrecisionMixin, OfflineMixin, OffPolicyAlgorithm):
+class BCQ(PrecisionMixin, OfflineMixin, _sb3.AlgorithmHooks, OffPolicyAlgorithm):
     """BCQ: Q-learning restricted to perturbed actions of a generative model of the data.
 
     Offline through ``learn_offline(data, gradient_steps)`` (the intended use), online through
@@ -170,10 +171,10 @@ class BCQ(PrecisionMixin, OfflineMixin, OffPolicyAlgorithm):
         self.kl_weight = kl_weight
         self._set_spaces(env, observation_space, action_space, _init_setup_model)
         if _init_setup_model:
-            self._setup_model()
+            self._build_model()
 
-    def _setup_model(self) -> None:
-        super()._setup_model()
+    def _build_model(self) -> None:
+        super()._build_model()
         self.actor = self.policy.actor
         self.actor_target = self.policy.actor_target
         self.critic = self.policy.critic
@@ -192,15 +193,15 @@ class BCQ(PrecisionMixin, OfflineMixin, OffPolicyAlgorithm):
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         self.policy.set_training_mode(True)
-        self._update_learning_rate(
-            [self.actor.optimizer, self.critic.optimizer, self.vae.optimizer]
+        _sb3.update_learning_rate(
+            self, [self.actor.optimizer, self.critic.optimizer, self.vae.optimizer]
         )
         n = self.n_action_samples
 
         vae_losses, critic_losses, actor_losses = [], [], []
         for _ in range(gradient_steps):
             self.n_updates += 1
-            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            data = self.replay_buffer.sample(batch_size, env=_sb3.vec_normalize_env(self))  # type: ignore[union-attr]
             discounts = data.discounts if data.discounts is not None else self.gamma
             obs, actions = data.observations, data.actions
             features = self.policy.features(obs)
@@ -259,9 +260,9 @@ class BCQ(PrecisionMixin, OfflineMixin, OffPolicyAlgorithm):
         if actor_losses:
             self.logger.record("train/actor_loss", mean_of(actor_losses))
 
-    def _excluded_save_params(self) -> list[str]:
+    def _unsaved_attributes(self) -> list[str]:
         return [
-            *super()._excluded_save_params(),
+            *super()._unsaved_attributes(),
             "actor",
             "critic",
             "actor_target",

@@ -23,6 +23,8 @@ from stable_baselines3.common.torch_layers import create_mlp, get_actor_critic_a
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
+import c2algos._sb3 as _sb3
+
 __all__ = ["BCQPolicy", "MlpPolicy", "PerturbationActor", "VAE"]
 
 
@@ -125,7 +127,7 @@ class PerturbationActor(nn.Module):
         return (actions + perturbation).clamp(-1, 1)
 
 
-class BCQPolicy(BasePolicy):
+class BCQPolicy(_sb3.PolicyHooks, BasePolicy):
     """BCQ's networks: VAE, perturbation actor and twin critics, each actor/critic with a target.
 
     The acting policy is the best, by ``Q1``, of ``n_inference_samples`` VAE samples each moved
@@ -229,8 +231,8 @@ class BCQPolicy(BasePolicy):
         self.actor_target.train(False)
         self.critic_target.train(False)
 
-    def _get_constructor_parameters(self) -> dict[str, Any]:
-        data = super()._get_constructor_parameters()
+    def _constructor_parameters(self) -> dict[str, Any]:
+        data = super()._constructor_parameters()
         data.update(
             net_arch=self.net_arch,
             vae_arch=self.vae_arch,
@@ -240,7 +242,7 @@ class BCQPolicy(BasePolicy):
             max_perturbation=self.max_perturbation,
             n_inference_samples=self.n_inference_samples,
             n_critics=self.n_critics,
-            lr_schedule=self._dummy_schedule,
+            lr_schedule=_sb3.dummy_schedule(self),
             optimizer_class=self.optimizer_class,
             optimizer_kwargs=self.optimizer_kwargs,
         )
@@ -251,7 +253,7 @@ class BCQPolicy(BasePolicy):
         return self.extract_features(obs, self.features_extractor)
 
     def forward(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
-        return self._predict(observation, deterministic=deterministic)
+        return self._predict_action(observation, deterministic=deterministic)
 
     def mode_action(self, observation: th.Tensor) -> th.Tensor:
         """The deterministic action ``xi(s, D(s, z = 0))`` in ``[-1, 1]``, one per observation.
@@ -263,7 +265,7 @@ class BCQPolicy(BasePolicy):
         latent = th.zeros(features.shape[0], self.vae.latent_dim, device=features.device)
         return self.actor(features, self.vae.decode(features, latent))
 
-    def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+    def _predict_action(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
         # BCQ's action is stochastic through the VAE samples; ``deterministic`` cannot change that.
         n = self.n_inference_samples
         obs = observation.repeat_interleave(n, dim=0)

@@ -248,7 +248,7 @@ class OfflineMixin:
             )
         buffer = self._as_replay_buffer(data)
         batch_size = self.batch_size if batch_size is None else batch_size
-        callback = self._init_callback(callback)
+        callback = _sb3.init_callback(self, callback)
         pbar = None
         if progress_bar:
             from tqdm import TqdmExperimentalWarning

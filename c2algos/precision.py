@@ -225,9 +225,10 @@ def _fused_adam_supported(device_type: str) -> bool:
 class PrecisionMixin:
     """``precision`` and a lean gradient step for an SB3 off-policy algorithm.
 
-    Goes before the SB3 class in the bases. The host's ``__init__`` calls
-    :meth:`_init_precision` before SB3's ``_setup_model``, and the host lists its (online,
-    target) network pairs in :meth:`_target_pairs`; the mixin's ``_setup_model`` builds the
+    Goes before the SB3 class (and :class:`c2algos._sb3.AlgorithmHooks`) in the bases. The
+    host's ``__init__`` calls :meth:`_init_precision` before SB3's ``_setup_model``, and the host
+    lists its (online, target) network pairs in :meth:`_target_pairs`; the mixin's
+    ``_build_model`` (SB3's ``_setup_model``, through the hooks) builds the
     policy with a fused Adam, then swaps the output layers and collects the tensors of the
     Polyak update (:meth:`_setup_precision`). ``train()`` wraps forward passes in
     :meth:`autocast`, takes
@@ -260,12 +261,12 @@ class PrecisionMixin:
                 optimizer_kwargs["foreach"] = True
         return {**policy_kwargs, "optimizer_kwargs": optimizer_kwargs}
 
-    def _setup_model(self) -> None:
+    def _build_model(self) -> None:
         # The fast optimiser is built, not saved: policy_kwargs stay the user's.
         user_policy_kwargs = self.policy_kwargs  # type: ignore[has-type]
         self.policy_kwargs = self._fast_optimizer_kwargs(user_policy_kwargs)
         try:
-            super()._setup_model()  # type: ignore[misc]
+            super()._build_model()  # type: ignore[misc]
         finally:
             self.policy_kwargs = user_policy_kwargs
         self._setup_precision()
@@ -299,10 +300,10 @@ class PrecisionMixin:
         """Polyak-average every target network towards its online network (one foreach call)."""
         foreach_polyak_update(self._polyak_params, self._polyak_targets, self.tau)
 
-    def _excluded_save_params(self) -> list[str]:
+    def _unsaved_attributes(self) -> list[str]:
         # Rebuilt by _setup_precision; the tensors are saved with the policy.
         return [
-            *super()._excluded_save_params(),  # type: ignore[misc]
+            *super()._unsaved_attributes(),  # type: ignore[misc]
             "_compute_precision",
             "_polyak_params",
             "_polyak_targets",

@@ -21,13 +21,14 @@ from stable_baselines3.sac.policies import SACPolicy
 from torch import nn
 from torch.nn import functional as F
 
+import c2algos._sb3 as _sb3
 from c2algos.offline import OfflineMixin
 from c2algos.precision import PrecisionMixin, mean_of
 
 __all__ = ["SAC"]
 
 
-class SAC(PrecisionMixin, OfflineMixin, SB3SAC):
+class SAC(PrecisionMixin, OfflineMixin, _sb3.AlgorithmHooks, SB3SAC):
     """SB3's SAC with ``precision``, a fused Adam and one foreach Polyak update per step.
 
     Args:
@@ -57,13 +58,13 @@ class SAC(PrecisionMixin, OfflineMixin, SB3SAC):
         super().__init__(policy, env, _init_setup_model=False, **kwargs)  # type: ignore[arg-type]
         self._set_spaces(env, observation_space, action_space, _init_setup_model)
         if _init_setup_model:
-            self._setup_model()
+            self._build_model()
 
-    def _setup_model(self) -> None:
+    def _build_model(self) -> None:
         if self.target_entropy == "auto" and self.action_space is not None:
             # SB3 reads it from self.env, which an env-less model lacks: -dim(A), as SB3 does.
             self.target_entropy = float(-np.prod(self.action_space.shape).astype(np.float32))
-        super()._setup_model()
+        super()._build_model()
 
     def _target_pairs(self) -> list[tuple[nn.Module, nn.Module]]:
         return [(self.critic, self.critic_target)]
@@ -77,11 +78,11 @@ class SAC(PrecisionMixin, OfflineMixin, SB3SAC):
         optimizers = [self.actor.optimizer, self.critic.optimizer]
         if self.ent_coef_optimizer is not None:
             optimizers += [self.ent_coef_optimizer]
-        self._update_learning_rate(optimizers)
+        _sb3.update_learning_rate(self, optimizers)
 
         ent_coef_losses, ent_coefs, actor_losses, critic_losses = [], [], [], []
         for gradient_step in range(gradient_steps):
-            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            data = self.replay_buffer.sample(batch_size, env=_sb3.vec_normalize_env(self))  # type: ignore[union-attr]
             discounts = data.discounts if data.discounts is not None else self.gamma
             if self.use_sde:
                 self.actor.reset_noise()

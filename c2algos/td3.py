@@ -36,6 +36,7 @@ from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
 from torch.nn import functional as F
 
+import c2algos._sb3 as _sb3
 from c2algos.offline import OfflineMixin
 from c2algos.precision import PrecisionMixin, mean_of
 from c2algos.squash import ACTOR_SQUASHES, InwardTanh
@@ -51,7 +52,7 @@ class ActorLoss(NamedTuple):
     q_normaliser: th.Tensor | None = None
 
 
-class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
+class TD3(PrecisionMixin, OfflineMixin, _sb3.AlgorithmHooks, SB3TD3):
     """SB3's TD3 with ``precision``, a fused Adam and one foreach Polyak update per step.
 
     Args:
@@ -171,10 +172,10 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
         )
         self._set_spaces(env, observation_space, action_space, _init_setup_model)
         if _init_setup_model:
-            self._setup_model()
+            self._build_model()
 
-    def _setup_model(self) -> None:
-        super()._setup_model()
+    def _build_model(self) -> None:
+        super()._build_model()
         if self.actor_squash == "inward":
             for actor in (self.actor, self.actor_target):
                 if not isinstance(actor.mu[-1], nn.Tanh):
@@ -215,13 +216,13 @@ class TD3(PrecisionMixin, OfflineMixin, SB3TD3):
 
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         self.policy.set_training_mode(True)
-        self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
+        _sb3.update_learning_rate(self, [self.actor.optimizer, self.critic.optimizer])
 
         critic_losses: list[th.Tensor] = []
         actor_losses: list[ActorLoss] = []
         for _ in range(gradient_steps):
             self.n_updates += 1
-            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            data = self.replay_buffer.sample(batch_size, env=_sb3.vec_normalize_env(self))  # type: ignore[union-attr]
             discounts = data.discounts if data.discounts is not None else self.gamma
 
             # Critic: clipped double-Q target with target policy smoothing; target in fp32.

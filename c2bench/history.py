@@ -13,15 +13,17 @@ between a design's record and its trial never leaves the two out of step.
 from __future__ import annotations
 
 import math
-import warnings
 from typing import Any
 
 import optuna
 from optuna.trial import TrialState
 
+from c2algos.codesign.studies import fresh_study, quiet_optuna
+
 HISTORY_STUDY = "codesign-history"
 
 
+@quiet_optuna()
 def rebuild_history(
     storage: str | optuna.storages.BaseStorage,
     identity: dict[str, Any],
@@ -29,20 +31,13 @@ def rebuild_history(
     records: list[dict[str, Any]],
 ) -> optuna.Study:
     """(Re)create the history study from ``records`` (the run's design records)."""
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    if HISTORY_STUDY in optuna.study.get_all_study_names(storage):
-        optuna.delete_study(study_name=HISTORY_STUDY, storage=storage)
-    study = optuna.create_study(study_name=HISTORY_STUDY, storage=storage, direction="maximize")
-    with warnings.catch_warnings():  # experimental in Optuna 5, and what the dashboard reads
-        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        study.set_metric_names(["eval_return"])
-    for key, value in identity.items():
-        study.set_user_attr(key, value)
+    study = fresh_study(storage, HISTORY_STUDY, "eval_return", identity)
     for record in records:
         add_design(study, bounds, record)
     return study
 
 
+@quiet_optuna()
 def add_design(
     study: optuna.Study, bounds: dict[str, tuple[float, float]], record: dict[str, Any]
 ) -> None:

@@ -9,19 +9,18 @@ _MARKERS = {"initial": "s", "optimized": "o", "random": "^", "sequence": "D"}
 
 
 def _figure():
-    import matplotlib
+    """A figure and its axes, outside pyplot: no backend is chosen or changed for the process."""
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt, *plt.subplots(figsize=(7, 4), dpi=110)
+    fig = Figure(figsize=(7, 4), dpi=110)
+    return fig, fig.subplots()
 
 
 def plot_designs(records: list[dict[str, Any]], path: Path, title: str = "") -> None:
     """``eval_return.png``: eval return per iteration, marked by source, and the surrogate."""
     from matplotlib.ticker import MaxNLocator
 
-    plt, fig, ax = _figure()
+    fig, ax = _figure()
     its = [r["iteration"] for r in records]
     ax.plot(its, [r["eval_return"] for r in records], color="tab:blue", lw=1.5, label="eval return")
     for source, marker in _MARKERS.items():
@@ -48,7 +47,6 @@ def plot_designs(records: list[dict[str, Any]], path: Path, title: str = "") -> 
     ax.set_title(title)
     fig.tight_layout()
     fig.savefig(path)
-    plt.close(fig)
 
 
 def plot_beta(rows: list[dict[str, Any]], path: Path, title: str = "") -> None:
@@ -56,7 +54,7 @@ def plot_beta(rows: list[dict[str, Any]], path: Path, title: str = "") -> None:
     betas = [(i, r["beta"]) for i, r in enumerate(rows) if r["beta"] is not None]
     if not betas:
         return
-    plt, fig, ax = _figure()
+    fig, ax = _figure()
     ax.plot(*zip(*betas, strict=True), color="tab:purple", lw=1.2)
     starts = [i for i, r in enumerate(rows) if r["episode"] == 0]
     for k, start in enumerate(starts):
@@ -69,4 +67,3 @@ def plot_beta(rows: list[dict[str, Any]], path: Path, title: str = "") -> None:
     ax.set_title(title)
     fig.tight_layout()
     fig.savefig(path)
-    plt.close(fig)

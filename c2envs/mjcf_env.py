@@ -12,10 +12,13 @@ from gymnasium.envs.mujoco import MujocoEnv
 from gymnasium.spaces import Box
 from numpy.typing import NDArray
 
+from c2envs._gymnasium import mujoco_hooks
+
 _FREE = mujoco.mjtJoint.mjJNT_FREE
 _SLIDE = mujoco.mjtJoint.mjJNT_SLIDE
 
 
+@mujoco_hooks
 class MJCFEnv(MujocoEnv, utils.EzPickle):
     r"""
     ## Description
@@ -196,5 +199,5 @@ class MJCFEnv(MujocoEnv, utils.EzPickle):
         self.set_state(qpos, qvel)
         return self._get_obs()
 
-    def _get_reset_info(self) -> dict[str, float]:
+    def _reset_info(self) -> dict[str, float]:
         return {"x_position": self.data.subtree_com[self._root, 0]}

@@ -102,7 +102,7 @@ def register_morph_env(
 
 def _check_base(base: type) -> None:
     """Refuse a class the design contract cannot be built on, in one line."""
-    # The design is appended to what _get_obs returns (MujocoMorphologyMixin._get_obs).
+    # The design is appended to what _get_obs returns (MujocoMorphologyMixin._extend_observation).
     if not issubclass(base, MujocoEnv) or not callable(getattr(base, "_get_obs", None)):
         raise TypeError(
             "base must be an MJCF path or a gymnasium MujocoEnv subclass with a _get_obs() "

@@ -42,7 +42,12 @@ from gymnasium import utils
 from gymnasium.spaces import Box
 from numpy.typing import NDArray
 
-from c2envs._gymnasium import ezpickle_args
+from c2envs._gymnasium import (
+    ezpickle_args,
+    mujoco_hooks,
+    set_v5_healthy_z_range,
+    v5_healthy_z_range,
+)
 from c2envs.morph_spec import Bound, MorphSpec
 from c2envs.morphology import MorphLike, MorphologyMixin
 from c2envs.physics import step_problem
@@ -150,6 +155,7 @@ def _rest_clearance(model: mujoco.MjModel, data: mujoco.MjData) -> float:
     return float(np.concatenate(bottoms).min())
 
 
+@mujoco_hooks
 class MujocoMorphologyMixin(MorphologyMixin):
     """Design handling for a Gymnasium v5 MuJoCo env; list it before the v5 class.
 
@@ -187,7 +193,7 @@ class MujocoMorphologyMixin(MorphologyMixin):
             raise ValueError(f"mass_model={mass_model!r}; allowed values are {list(MASS_MODELS)}")
         self.mass_model = mass_model
         check_render_mode(kwargs.get("render_mode"))  # GLFW would abort the process
-        super().__init__(**kwargs)  # the v5 env; compiles the design (_initialize_simulation)
+        super().__init__(**kwargs)  # the v5 env; compiles the design (_compile_model)
         self._finish_morphology(kwargs, morph=morph, clip_morph=clip_morph, mass_model=mass_model)
 
     # ------------------------------------------------------------------ construction
@@ -211,8 +217,8 @@ class MujocoMorphologyMixin(MorphologyMixin):
         # What a failing step returns if it comes before the first reset.
         self._last_valid_obs = np.zeros(self.observation_space.shape)
         self._stock_healthy_z_range = None
-        if hasattr(self, "_healthy_z_range"):  # set by the v5 constructor
-            low, high = self._healthy_z_range
+        if (stock_range := v5_healthy_z_range(self)) is not None:  # set by the v5 constructor
+            low, high = stock_range
             self._stock_healthy_z_range = (float(low), float(high))
         if not has_display(os.environ, sys.platform):
             # What this process can render: no window without a display (check_render_mode).
@@ -250,25 +256,28 @@ class MujocoMorphologyMixin(MorphologyMixin):
         """The torso height range of a healthy robot for the current design."""
         if self._stock_healthy_z_range is None:
             raise AttributeError(f"{type(self).__name__} has no healthy height range")
-        return self._healthy_z_range
+        return v5_healthy_z_range(self)
 
     def _design_built(self) -> None:
         """Update design-dependent constants after a (re)build (``self._lift`` is set)."""
         if self._stock_healthy_z_range is not None:
             # The v5 range is a height of the stock robot: standing (or falling) heights move
-            # with the design's initial height. Gymnasium's v5 envs read _healthy_z_range in
-            # is_healthy; tests check that a design's range is the one that terminates.
+            # with the design's initial height. Gymnasium's v5 envs read it in is_healthy;
+            # tests check that a design's range is the one that terminates.
             (low, high), (follow_low, follow_high) = (
                 self._stock_healthy_z_range,
                 self.healthy_z_follows,
             )
-            self._healthy_z_range = (
-                low + self._lift if follow_low else low,
-                high + self._lift if follow_high else high,
+            set_v5_healthy_z_range(
+                self,
+                (
+                    low + self._lift if follow_low else low,
+                    high + self._lift if follow_high else high,
+                ),
             )
 
     # ------------------------------------------------------------------ simulation
-    def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    def _compile_model(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
         """Compile ``self._morph`` (called by ``MujocoEnv.__init__`` and on design changes)."""
         stock = _stock_model(self.fullpath)
         bound = _bound_spec(self.fullpath, self.morph_spec)
@@ -320,7 +329,7 @@ class MujocoMorphologyMixin(MorphologyMixin):
 
     def _apply_morph(self) -> None:
         """Rebuild model and data for the new design and re-point everything that holds them."""
-        self.model, self.data = self._initialize_simulation()
+        self.model, self.data = self._compile_model()
         self.init_qpos = self.data.qpos.ravel().copy()
         self.init_qvel = self.data.qvel.ravel().copy()
         self._design_built()
@@ -359,8 +368,8 @@ class MujocoMorphologyMixin(MorphologyMixin):
         self._last_valid_obs = obs
         return obs, reward, terminated, truncated, info
 
-    def _get_obs(self) -> NDArray[np.float64]:
-        return np.concatenate((super()._get_obs(), self._morph))
+    def _extend_observation(self, obs: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.concatenate((obs, self._morph))
 
     def render(self) -> Any:
         viewer = self.mujoco_renderer.viewer

@@ -2,7 +2,16 @@
 and only the application package (c2bench) reads or writes run directories."""
 
 import ast
+import contextlib
+import functools
+import importlib
+import importlib.util
+import inspect
+import os
 import re
+import subprocess
+import sys
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -98,26 +107,291 @@ def test_the_private_sb3_counter_the_trainer_restores_still_counts_updates():
     assert model._current_progress_remaining == 0.25
 
 
-# Private names of SB3 and Gymnasium: reached only through one adapter module per package.
-PRIVATE_DEPENDENCY_NAMES = re.compile(
-    r"\b(_n_updates|_get_torch_save_params|_last_obs|_logger|_current_progress_remaining"
-    r"|_ezpickle_args|_ezpickle_kwargs)\b"
-)
-ADAPTERS = {"c2algos/_sb3.py", "c2envs/_gymnasium.py"}
+# ------------------------------------------------------------------ private names of libraries
+# Every private attribute or method of these libraries that our code touches is reached through
+# one shim module per library. What is private is read from the libraries themselves: the names
+# with one leading underscore that their classes define (methods, class attributes) or set on
+# self (instance attributes), found by introspection and in their source's syntax tree.
+LIBRARIES = ("stable_baselines3", "gymnasium", "pyswarms")
+SHIMS = {"c2algos/_sb3.py", "c2envs/_gymnasium.py", "c2algos/_pyswarms.py"}
+CHECKED = ("c2envs", "c2algos", "c2bench", "benchmarks", "docs")
 
 
-def test_private_dependency_apis_are_used_in_one_adapter_module_only():
-    offenders = [
-        f"{path.relative_to(ROOT)}:{number}: {line.strip()}"
-        for package in ("c2envs", "c2algos", "c2bench", "benchmarks")
+def _private(name):
+    return name.startswith("_") and not name.startswith("__")
+
+
+def _self_stores(tree):
+    """The private attributes a syntax tree sets on ``self``."""
+    return {
+        node.attr
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Attribute)
+        and isinstance(node.ctx, ast.Store)
+        and isinstance(node.value, ast.Name)
+        and node.value.id == "self"
+        and _private(node.attr)
+    }
+
+
+@functools.cache
+def private_names_of(cls):
+    """The private names one class defines: ``vars(cls)`` and what its methods set on self."""
+    names = {name for name in vars(cls) if _private(name)}
+    with contextlib.suppress(OSError, TypeError, SyntaxError):
+        names |= _self_stores(ast.parse(textwrap.dedent(inspect.getsource(cls))))
+    return frozenset(names)
+
+
+def library_privates(*classes):
+    """The private names of the library classes in the MRO of ``classes``."""
+    return frozenset().union(
+        *(
+            private_names_of(base)
+            for cls in classes
+            for base in cls.__mro__
+            if base.__module__.split(".")[0] in LIBRARIES
+        )
+    )
+
+
+@functools.cache
+def every_library_private():
+    """Every private name that a class of the libraries defines or sets on self."""
+    names = set()
+    for library in LIBRARIES:
+        folder = Path(importlib.util.find_spec(library).origin).parent
+        for path in folder.rglob("*.py"):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.ClassDef):
+                    names |= _self_stores(node)
+                    for item in node.body:
+                        if isinstance(item, ast.FunctionDef | ast.AsyncFunctionDef):
+                            names.add(item.name)
+                        elif isinstance(item, ast.Assign):
+                            names |= {t.id for t in item.targets if isinstance(t, ast.Name)}
+                        elif isinstance(item, ast.AnnAssign) and isinstance(item.target, ast.Name):
+                            names.add(item.target.id)
+    return frozenset(name for name in names if _private(name))
+
+
+def names_defined(trees):
+    """Every name our code defines (functions, classes, variables, imports, self attributes)."""
+    names = set()
+    for tree in trees:
+        for node in ast.walk(tree):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+                names.add(node.name)
+            elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+                names.add(node.id)
+            elif isinstance(node, ast.alias):
+                names.add(node.asname or node.name)
+        names |= _self_stores(tree)
+    return names
+
+
+def private_uses(label, tree, class_privates, foreign):
+    """Where ``tree`` touches a library's private name, as ``"label:line: what"``.
+
+    Args:
+        label: the file's name in the messages.
+        tree: its syntax tree.
+        class_privates: for each class of the file (by name), the private names of the library
+            classes it inherits (:func:`library_privates`): ``self._x`` / ``super()._x`` and a
+            method ``_x`` that overrides one count.
+        foreign: the private names that count on any other object (``model._x``,
+            ``getattr(env, "_x")``): the libraries' private names that our code does not
+            define itself.
+    """
+    found = []
+
+    def visit(node, privates):
+        if isinstance(node, ast.ClassDef):
+            privates = class_privates.get(node.name, frozenset())
+            found.extend(
+                f"{label}:{item.lineno}: overrides {item.name}"
+                for item in node.body
+                if isinstance(item, ast.FunctionDef | ast.AsyncFunctionDef)
+                and item.name in privates
+            )
+        name = receiver = None
+        if isinstance(node, ast.Attribute) and _private(node.attr):
+            name, receiver = node.attr, node.value
+        elif (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Name)
+            and node.func.id in ("getattr", "setattr", "hasattr", "delattr")
+            and len(node.args) >= 2
+            and isinstance(node.args[1], ast.Constant)
+            and isinstance(node.args[1].value, str)
+        ):
+            name, receiver = node.args[1].value, node.args[0]
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] in LIBRARIES:
+            found.extend(
+                f"{label}:{node.lineno}: imports {node.module}.{alias.name}"
+                for alias in node.names
+                if _private(alias.name) or any(map(_private, node.module.split(".")))
+            )
+        if name is not None and _private(name):
+            on_self = (isinstance(receiver, ast.Name) and receiver.id in ("self", "cls")) or (
+                isinstance(receiver, ast.Call)
+                and isinstance(receiver.func, ast.Name)
+                and receiver.func.id == "super"
+            )
+            if name in (privates if on_self else foreign):
+                found.append(f"{label}:{node.lineno}: {ast.unparse(node)}")
+        for child in ast.iter_child_nodes(node):
+            visit(child, privates)
+
+    visit(tree, frozenset())
+    return found
+
+
+def our_classes():
+    """Every class of our packages, by (file, name)."""
+    classes = {}
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            name = ".".join(path.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
+            for obj in vars(importlib.import_module(name)).values():
+                if inspect.isclass(obj) and obj.__module__ == name:
+                    classes[(str(path.relative_to(ROOT)), obj.__name__)] = obj
+    return classes
+
+
+def test_private_library_names_are_used_in_the_shim_modules_only():
+    """Outside the shims, no access to a private name of SB3, Gymnasium or pyswarms: not on
+    ``self`` where a library class is inherited (a mixin counts with the classes that inherit
+    it), not an override of a library's private method, not on any other object."""
+    classes = our_classes()
+    by_file = {}
+    for (path, name), cls in classes.items():
+        hosts = [other for other in classes.values() if cls in other.__mro__]
+        by_file.setdefault(path, {})[name] = library_privates(*hosts)
+    trees = {
+        str(path.relative_to(ROOT)): ast.parse(path.read_text())
+        for package in CHECKED
         for path in sorted((ROOT / package).rglob("*.py"))
-        if str(path.relative_to(ROOT)) not in ADAPTERS
-        for number, line in enumerate(path.read_text().splitlines(), 1)
-        if PRIVATE_DEPENDENCY_NAMES.search(line)
+    }
+    foreign = every_library_private() - names_defined(trees.values())
+    offenders = [
+        line
+        for path, tree in trees.items()
+        if path not in SHIMS
+        for line in private_uses(path, tree, by_file.get(path, {}), foreign)
     ]
     assert not offenders
-    for adapter in ADAPTERS:  # each says which versions it was checked against
-        assert re.search(r"Checked against \S+ \d+\.\d+", (ROOT / adapter).read_text())
+    for shim in SHIMS:  # each says which version it was checked against
+        assert re.search(r"[Cc]hecked against \S+ \d+\.\d+", (ROOT / shim).read_text())
+
+
+def test_the_private_name_check_finds_each_kind_of_use():
+    from stable_baselines3 import TD3
+
+    source = textwrap.dedent(
+        """
+        from stable_baselines3.common.buffers import _private_helper
+
+        class Mine(TD3):
+            def _setup_learn(self, *args):
+                return super()._setup_learn(*args)
+
+            def train(self):
+                self._update_learning_rate([])
+                self._own = 1
+
+        def count(model):
+            return model._n_updates + getattr(model, "_last_obs") + model._own
+        """
+    )
+    privates = library_privates(TD3)
+    assert {"_setup_learn", "_update_learning_rate", "_n_updates"} <= privates
+    found = private_uses("x.py", ast.parse(source), {"Mine": privates}, privates - {"_own"})
+    assert [line.split(": ", 1)[1] for line in found] == [
+        "imports stable_baselines3.common.buffers._private_helper",
+        "overrides _setup_learn",
+        "super()._setup_learn",
+        "self._update_learning_rate",
+        "model._n_updates",
+        "getattr(model, '_last_obs')",
+    ]
+    # The same names on a class of ours that inherits no library class are its own.
+    assert private_uses("x.py", ast.parse(source), {}, frozenset()) == [found[0]]
+
+
+IMPORT_AND_COMPARE = """
+import logging, os, sys
+import matplotlib
+matplotlib.use("svg")
+import optuna
+optuna.logging.set_verbosity(optuna.logging.DEBUG)
+logging.getLogger("pyswarms").setLevel(7)
+root = list(logging.getLogger().handlers)
+import c2envs, c2algos, c2algos.codesign, c2bench, c2bench.cli, c2bench.leaderboard
+print(repr((
+    optuna.logging.get_verbosity(),
+    logging.getLogger("pyswarms").level,
+    matplotlib.get_backend(),
+    logging.getLogger().handlers == root,
+    "LOG_CFG" in os.environ,
+    sorted(os.listdir()),
+)))
+"""
+
+
+def test_importing_our_packages_changes_no_global_state(tmp_path):
+    """Optuna's verbosity, pyswarms' logger, matplotlib's backend and the root logger are as
+    the importing program set them, and nothing is written to the working directory."""
+    import logging
+
+    import optuna
+
+    result = subprocess.run(
+        [sys.executable, "-c", IMPORT_AND_COMPARE],
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    state = ast.literal_eval(result.stdout.strip().splitlines()[-1])
+    assert state == (optuna.logging.DEBUG, 7, "svg", True, False, [])
+    assert logging.DEBUG == optuna.logging.DEBUG  # the check can tell DEBUG from WARNING
+
+
+def test_searches_leave_the_logging_of_optuna_and_pyswarms_as_it_was():
+    import logging
+
+    import numpy as np
+    import optuna
+
+    from c2algos.codesign.search import optuna_search, pso_search
+
+    optuna.logging.set_verbosity(optuna.logging.DEBUG)
+    logging.getLogger("pyswarms").setLevel(7)
+    try:
+
+        def objective(x):
+            return -np.sum(np.atleast_2d(x) ** 2, axis=1)
+
+        optuna_search(
+            objective,
+            ["a", "b"],
+            np.zeros(2),
+            np.ones(2),
+            sampler="random",
+            seed=0,
+            n_random=3,
+            n_guided=0,
+            storage=None,
+            study_name="test",
+        )
+        pso_search(objective, np.zeros(2), np.ones(2), seed=0, n_particles=4, iterations=2)
+        assert optuna.logging.get_verbosity() == optuna.logging.DEBUG
+        assert logging.getLogger("pyswarms").level == 7
+    finally:
+        optuna.logging.set_verbosity(optuna.logging.WARNING)
+        logging.getLogger("pyswarms").setLevel(logging.NOTSET)
 
 
 RUN_FILE_NAMES = re.compile(

@@ -17,13 +17,14 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.type_aliases import ReplayBufferSamples
 from stable_baselines3.common.vec_env import VecNormalize
 
+import c2algos._sb3 as _sb3
 from c2algos.offline import DATASET_KEYS
 
 # The arrays of a transition, as SB3's ReplayBuffer names them, in the order extend() takes them.
 TRANSITION_KEYS = (*DATASET_KEYS, "timeouts")
 
 
-class GrowingReplayBuffer(ReplayBuffer):
+class GrowingReplayBuffer(_sb3.BufferHooks, ReplayBuffer):
     """An SB3 ``ReplayBuffer`` (one env, float32) whose arrays grow up to ``buffer_size`` rows.
 
     SB3's own invariant holds throughout: the attribute ``buffer_size`` is the length of the
@@ -120,17 +121,17 @@ class GrowingReplayBuffer(ReplayBuffer):
             if self.pos == self.buffer_size:
                 self.full, self.pos = True, 0
 
-    def _get_samples(
+    def _samples(
         self, batch_inds: np.ndarray, env: VecNormalize | None = None
     ) -> ReplayBufferSamples:
         # One env, so no env index to draw; the indexed float32 rows become the tensors as they are.
         terminal = self.dones[batch_inds] * (1.0 - self.timeouts[batch_inds])
         columns = (
-            self._normalize_obs(self.observations[batch_inds, 0], env),
+            _sb3.normalize_obs(self, self.observations[batch_inds, 0], env),
             self.actions[batch_inds, 0],
-            self._normalize_obs(self.next_observations[batch_inds, 0], env),
+            _sb3.normalize_obs(self, self.next_observations[batch_inds, 0], env),
             terminal,
-            self._normalize_reward(self.rewards[batch_inds], env),
+            _sb3.normalize_reward(self, self.rewards[batch_inds], env),
         )
         return ReplayBufferSamples(*(self.to_torch(column, copy=False) for column in columns))
 

@@ -35,8 +35,10 @@ from optuna.distributions import BaseDistribution, FloatDistribution
 from optuna.trial import FrozenTrial, TrialState
 from threadpoolctl import threadpool_limits
 
+import c2algos._pyswarms as _pyswarms
 from c2algos.codesign.gp import fit_gp, maximize_ucb
 from c2algos.codesign.registry import register
+from c2algos.codesign.studies import fresh_study, quiet_optuna
 
 __all__ = [
     "SAMPLERS",
@@ -312,6 +314,7 @@ def make_sampler(
     return SAMPLERS[name].build(seed, n_random, kappa)
 
 
+@quiet_optuna()
 def optuna_search(
     objective: BatchObjective,
     names: Sequence[str],
@@ -351,7 +354,6 @@ def optuna_search(
     Returns:
         The best design, every candidate, and ``timing_s`` (``search``, ``save``).
     """
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
     start = time.perf_counter()
     study = optuna.create_study(
         direction="maximize", sampler=make_sampler(sampler, seed, n_random, kappa)
@@ -373,15 +375,7 @@ def optuna_search(
     complete = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
     searched = time.perf_counter()
     if storage is not None:
-        if study_name in optuna.study.get_all_study_names(storage):
-            optuna.delete_study(study_name=study_name, storage=storage)
-        saved = optuna.create_study(study_name=study_name, storage=storage, direction="maximize")
-        with warnings.catch_warnings():  # experimental in Optuna 5, and what the dashboard reads
-            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-            saved.set_metric_names(["surrogate_q"])
-        for key, value in (user_attrs or {}).items():
-            saved.set_user_attr(key, value)
-        saved.add_trials(complete)
+        fresh_study(storage, study_name, "surrogate_q", user_attrs).add_trials(complete)
     designs = np.array([[t.params[n] for n in names] for t in complete])
     values = np.array([t.value for t in complete])
     best = int(np.argmax(values))
@@ -389,6 +383,7 @@ def optuna_search(
     return SearchResult(designs[best], float(values[best]), designs, values, timing)
 
 
+@_pyswarms.warnings_only()
 def pso_search(
     objective: BatchObjective,
     low: np.ndarray,
@@ -417,11 +412,6 @@ def pso_search(
         c2: social coefficient.
         w: inertia weight.
     """
-    import logging
-
-    from c2algos import _pyswarms
-
-    logging.getLogger("pyswarms").setLevel(logging.WARNING)
     state = np.random.get_state()
     np.random.seed(seed % 2**32)  # before the optimiser, which draws the swarm
     try:
