@@ -20,3 +20,13 @@ def one_torch_thread():
     """Undo a test's own thread count (``c2_main(["run", "--threads", "2", ...])``)."""
     yield
     th.set_num_threads(1)
+
+
+@pytest.fixture
+def in_tmp_dir(tmp_path, monkeypatch):
+    """The test runs in its own empty working directory: MuJoCo appends its warnings
+    (settotalmass in the stock HalfCheetah XML, instabilities) to MUJOCO_LOG.TXT in the working
+    directory. A module of MuJoCo tests opts in with
+    ``pytestmark = pytest.mark.usefixtures("in_tmp_dir")``."""
+    monkeypatch.chdir(tmp_path)
+    return tmp_path

@@ -30,10 +30,7 @@ VECTOR_IDS = ["C2HalfCheetah-v0", "C2Ant-v0", "C2Quadruped-v0"]
 RANGE = re.escape("[0.5, 1.5]")
 
 
-@pytest.fixture(autouse=True)
-def _in_tmp_dir(tmp_path, monkeypatch):
-    # MuJoCo writes MUJOCO_LOG.TXT into the working directory.
-    monkeypatch.chdir(tmp_path)
+pytestmark = pytest.mark.usefixtures("in_tmp_dir")  # MuJoCo writes MUJOCO_LOG.TXT
 
 
 def n_params(env_id: str) -> int:

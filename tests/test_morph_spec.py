@@ -116,12 +116,10 @@ bounds = [0.5, 2.0]
 
 
 # The tests register the same ids more than once, on purpose.
-pytestmark = pytest.mark.filterwarnings("ignore:.*Overriding environment")
-
-
-@pytest.fixture(autouse=True)
-def _in_tmp_dir(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT to the working directory
+pytestmark = [
+    pytest.mark.filterwarnings("ignore:.*Overriding environment"),
+    pytest.mark.usefixtures("in_tmp_dir"),  # MUJOCO_LOG.TXT
+]
 
 
 @pytest.fixture

@@ -60,11 +60,7 @@ def torso_height(env: gym.Env) -> float:
     return u.init_qpos[2] if u.spec.id == "C2Ant-v0" else u.model.body_pos[1, 2]
 
 
-@pytest.fixture(autouse=True)
-def _in_tmp_dir(tmp_path, monkeypatch):
-    # MuJoCo appends its warnings (settotalmass in the stock HalfCheetah XML, instability)
-    # to MUJOCO_LOG.TXT in the working directory.
-    monkeypatch.chdir(tmp_path)
+pytestmark = pytest.mark.usefixtures("in_tmp_dir")  # MuJoCo writes MUJOCO_LOG.TXT
 
 
 def make_stock(env_id: str, **kwargs) -> gym.Env:

@@ -24,9 +24,7 @@ NEW = ("C2Hopper-v0", "C2Walker2d-v0", "C2Swimmer-v0", "C2Humanoid-v0")
 ALL = ("C2HalfCheetah-v0", "C2Ant-v0", *NEW)
 
 
-@pytest.fixture(autouse=True)
-def _in_tmp_dir(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT to the working directory
+pytestmark = pytest.mark.usefixtures("in_tmp_dir")  # MuJoCo writes MUJOCO_LOG.TXT
 
 
 def test_registered():
