@@ -11,8 +11,9 @@ As with ``set_morph``, a new design takes effect at each sub-env's next reset: c
 next autoreset.
 
 Gymnasium's vector ``set_attr("morph", values)`` also works, and SB3's when each sub-env's
-outermost wrapper is a :class:`~c2envs.morphology.MorphWrapper` (``make_vec_env(...,
-wrapper_class=MorphWrapper)``; on SB3's bare ``Monitor`` the next reset refuses it),
+outermost wrapper is a :class:`~c2envs.morphology.MorphWrapper` (the factories of
+:func:`design_env_fns` put one outermost; with SB3's ``make_vec_env``, pass
+``wrapper_class=MorphWrapper``; on SB3's bare ``Monitor`` the next reset refuses it),
 but sub-env by sub-env: with one bad design, the sub-envs before it have already changed,
 and an SB3 ``SubprocVecEnv`` worker dies on the ``ValueError``. :func:`set_morphs` validates
 every design first, without raising inside the workers, and needs no wrapper.
@@ -26,7 +27,7 @@ from typing import Any
 
 import gymnasium
 
-from c2envs.morphology import MorphLike
+from c2envs.morphology import MorphLike, MorphWrapper
 
 EnvWrapper = Callable[[gymnasium.Env], gymnasium.Env]
 
@@ -109,7 +110,9 @@ def design_env_fns(
     """One env factory per design, for any vector env constructor.
 
     Factory ``i`` returns ``gymnasium.make(env_id, morph=designs[i], **kwargs)`` wrapped by
-    ``wrappers`` in order. The designs are validated first, by one env made here and closed,
+    ``wrappers`` in order, then, when there are wrappers, by a
+    :class:`~c2envs.morphology.MorphWrapper` outermost: SB3's ``VecEnv.set_attr("morph", ...)``,
+    which assigns on each sub-env's outermost wrapper, reaches the env. The designs are validated first, by one env made here and closed,
     so a bad design fails before any sub-env or worker process starts. The factories pickle
     (for ``AsyncVectorEnv`` and ``SubprocVecEnv``) when ``wrappers`` and ``kwargs`` do.
 
@@ -161,7 +164,8 @@ def _make_env(
     env = gymnasium.make(env_id, morph=morph, **kwargs)
     for wrapper in wrappers:
         env = wrapper(env)
-    return env
+    # gymnasium.make already put one outermost; around the wrappers, another is again.
+    return MorphWrapper(env) if wrappers else env
 
 
 def _num_envs(vec_env: Any) -> int:
