@@ -301,19 +301,10 @@ def test_state_dict_and_pickle_round_trip():
 def test_every_rule_is_one_registered_class_that_cites_its_equation():
     from c2algos.beta import RULE_CLASSES, RULES, BetaRule
 
-    assert (
-        list(RULES)
-        == list(RULE_CLASSES)
-        == [
-            "derived",
-            "relative",
-            "paper",
-            "zhao",
-            "official",
-            "fixed",
-        ]
-    )
-    for name, rule in RULE_CLASSES.items():
+    # The project's own rules, in order (a docs example may have registered one more).
+    own = ["derived", "relative", "paper", "zhao", "official", "fixed"]
+    assert list(RULES)[:6] == list(RULE_CLASSES)[:6] == own
+    for name, rule in list(RULE_CLASSES.items())[:6]:
         assert issubclass(rule, BetaRule) and rule.name == name and RULES[name] == rule.summary
         assert "Eq. 1" in rule.__doc__ and f'``"{name}"``' in rule.__doc__
         assert BetaController(rule=name, target_return=0.0).rule == name
@@ -322,7 +313,7 @@ def test_every_rule_is_one_registered_class_that_cites_its_equation():
 class Halving(BetaRule):
     """beta halves after every episode above the last one; it counts the episodes."""
 
-    name = "halving"
+    name = "test-halving"
     summary = "test: beta halves after every improving episode"
     default_gains = (0.5, 0.0)
     state_keys = ("n_seen",)
@@ -355,7 +346,7 @@ def halving_rule():
 def test_a_registered_rule_is_used_by_the_controller(halving_rule):
     from c2algos.beta import register_rule
 
-    c = BetaController(rule="halving", beta_init=0.8)
+    c = BetaController(rule="test-halving", beta_init=0.8)
     assert (c.kp, c.kd) == (0.5, 0.0)  # the rule's default gains
     assert run(c, [1.0, 2.0, 1.5, 3.0]) == [0.8, 0.4, 0.4, 0.2]
     assert c.n_seen == 4 and c.state_dict()["n_seen"] == 4
@@ -371,18 +362,18 @@ def test_a_registered_rule_is_allowed_by_the_config(halving_rule):
     from c2algos.codesign import RunConfig
     from c2algos.codesign.config import field_docs
 
-    assert "'halving'" in field_docs()["beta_rule"]
-    config = RunConfig.from_dict({"beta_rule": "halving", "beta_init": 0.6})
+    assert "'test-halving'" in field_docs()["beta_rule"]
+    config = RunConfig.from_dict({"beta_rule": "test-halving", "beta_init": 0.6})
     controller = config.beta_controller()
-    assert controller.rule == "halving" and controller.update(0.0) == 0.6
+    assert controller.rule == "test-halving" and controller.update(0.0) == 0.6
     assert controller.update(1.0) == pytest.approx(0.6 * 0.5)  # the rule's default Kp
 
 
 def test_a_rule_that_is_not_registered_is_refused_by_the_config():
     from c2algos.codesign import RunConfig
 
-    with pytest.raises(ValueError, match=r"beta_rule = 'halving' must be one of \['derived'"):
-        RunConfig.from_dict({"beta_rule": "halving"})
+    with pytest.raises(ValueError, match=r"beta_rule = 'test-halving' must be one of \['derived'"):
+        RunConfig.from_dict({"beta_rule": "test-halving"})
 
 
 def test_a_state_of_the_flat_format_loads():
