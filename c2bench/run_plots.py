@@ -14,12 +14,11 @@ _MARKERS = {"initial": "s", "optimized": "o", "random": "^", "sequence": "D"}
 
 
 def _figure():
-    import matplotlib
+    """A figure and its axes, outside pyplot: no backend is chosen or changed for the process."""
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt, *plt.subplots(figsize=(7, 4), dpi=110)
+    fig = Figure(figsize=(7, 4), dpi=110)
+    return fig, fig.subplots()
 
 
 def _save(fig: Any, path: Path) -> None:
@@ -31,10 +30,10 @@ def _save(fig: Any, path: Path) -> None:
 
 
 def designs_figure(records: list[dict[str, Any]], title: str = ""):
-    """The figure of ``eval_return.png`` (see :func:`plot_designs`); the caller closes it."""
+    """The figure of ``eval_return.png`` (see :func:`plot_designs`), outside pyplot."""
     from matplotlib.ticker import MaxNLocator
 
-    plt, fig, ax = _figure()
+    fig, ax = _figure()
     its = [r["iteration"] for r in records]
     ax.plot(its, [r["eval_return"] for r in records], color="tab:blue", lw=1.5, label="eval return")
     for source, marker in _MARKERS.items():
@@ -70,11 +69,7 @@ def designs_figure(records: list[dict[str, Any]], title: str = ""):
 def plot_designs(records: list[dict[str, Any]], path: Path, title: str = "") -> None:
     """``eval_return.png``: eval return per iteration, marked by source, and the surrogate
     (the legend below the axes, where it hides no point)."""
-    import matplotlib.pyplot as plt
-
-    fig = designs_figure(records, title)
-    _save(fig, path)
-    plt.close(fig)
+    _save(designs_figure(records, title), path)
 
 
 def plot_beta(rows: list[dict[str, Any]], path: Path, title: str = "") -> None:
@@ -82,7 +77,7 @@ def plot_beta(rows: list[dict[str, Any]], path: Path, title: str = "") -> None:
     betas = [(i, r["beta"]) for i, r in enumerate(rows) if r["beta"] is not None]
     if not betas:
         return
-    plt, fig, ax = _figure()
+    fig, ax = _figure()
     ax.plot(*zip(*betas, strict=True), color="tab:purple", lw=1.2)
     starts = [i for i, r in enumerate(rows) if r["episode"] == 0]
     for k, start in enumerate(starts):
@@ -95,7 +90,6 @@ def plot_beta(rows: list[dict[str, Any]], path: Path, title: str = "") -> None:
     ax.set_title(title)
     fig.tight_layout()
     _save(fig, path)
-    plt.close(fig)
 
 
 def design_history_figure(
@@ -103,13 +97,14 @@ def design_history_figure(
     bounds: dict[str, tuple[float, float]] | None = None,
     title: str = "",
 ):
-    """The figure of ``designs.png`` (see :func:`plot_design_history`); the caller closes it."""
+    """The figure of ``designs.png`` (see :func:`plot_design_history`), outside pyplot."""
+    from matplotlib import colormaps
     from matplotlib.ticker import MaxNLocator
 
-    plt, fig, ax = _figure()
+    fig, ax = _figure()
     names = list(records[0]["morph"]) if records else []
     its = [r["iteration"] for r in records]
-    cmap = plt.get_cmap("tab20" if len(names) > 10 else "tab10")
+    cmap = colormaps["tab20" if len(names) > 10 else "tab10"]
     for k, name in enumerate(names):
         low, high = (bounds or {}).get(name, (0.0, 1.0))
         span = (high - low) or 1.0
@@ -148,8 +143,4 @@ def plot_design_history(
     marked below."""
     if not records:
         return
-    import matplotlib.pyplot as plt
-
-    fig = design_history_figure(records, bounds, title)
-    _save(fig, path)
-    plt.close(fig)
+    _save(design_history_figure(records, bounds, title), path)
