@@ -18,7 +18,7 @@ any learned value, while keeping them in fp32 would add a full-size cast of thei
 
 Where bf16 is requested and not supported, :func:`resolve_precision` warns and falls back to
 fp32 (:func:`effective_precision` says which will run, without the warning, e.g. for a run's
-``config.json``). The requested setting is an attribute of the model, so SB3's
+saved config). The requested setting is an attribute of the model, so SB3's
 ``save``/``load`` keep it; the one that runs is its ``compute_precision``.
 
 Both precisions share the cheaper per-step machinery of :class:`PrecisionMixin`: a fused (or

@@ -6,9 +6,11 @@ and a rename, so a viewer reading it mid-run sees the old or the new figure.
 
 from __future__ import annotations
 
-import os
+import io
 from pathlib import Path
 from typing import Any
+
+from c2bench.rundir import atomic_write_bytes
 
 _MARKERS = {"initial": "s", "optimized": "o", "random": "^", "sequence": "D"}
 
@@ -23,10 +25,9 @@ def _figure():
 
 def _save(fig: Any, path: Path) -> None:
     """``fig`` as a PNG at ``path``, through a temp file and a rename."""
-    path = Path(path)
-    partial = path.with_name(f".{path.name}.tmp")
-    fig.savefig(partial, format="png")
-    os.replace(partial, path)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png")
+    atomic_write_bytes(Path(path), buffer.getvalue())
 
 
 def designs_figure(records: list[dict[str, Any]], title: str = ""):

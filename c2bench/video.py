@@ -63,7 +63,10 @@ class VideoWriter(gym.Wrapper):
             raise ValueError(f"--video-every {every} must be >= 1")
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._partial = self.path.with_name(f".{self.path.stem}.tmp{self.path.suffix or '.mp4'}")
+        # Not a run directory's temp name (those a resume deletes): the video may be anywhere.
+        self._partial = self.path.with_name(
+            f".{self.path.stem}.partial{self.path.suffix or '.mp4'}"
+        )
         fps = float(env.metadata.get("render_fps") or 30) / every
         self._writer = imageio.get_writer(
             self._partial, format="FFMPEG", mode="I", fps=fps, macro_block_size=1
