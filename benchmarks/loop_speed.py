@@ -30,6 +30,12 @@ Prints five tables, all on one torch thread, in one process:
    batch: no fp32 master weights, no casts) against the same step in fp32. No scheme that keeps
    fp32 weights and losses can gain more than this at this size. Rounds alternate; the ratio is
    the median of the per-round ratios.
+7. the rollout's action choice per env step (``--parts rollout``): SB3's ``model.predict`` (what
+   the rollouts called before issue 45; it walks every module to set eval mode each call)
+   against :func:`c2algos._sb3.predict_actions` (the same actions, bit for bit, with eval mode
+   set once per episode), beside one ``env.step`` of C2HalfCheetah-v0, an AdaptiveBCTD3 actor
+   at ``--net``; the three are timed in alternation over ``--rounds`` rounds and the ratio is
+   the median of the per-round ratios.
 """
 
 from __future__ import annotations
@@ -79,7 +85,7 @@ _H_P = 1e-4 * np.array(
 )
 
 
-PARTS = ("updates", "search", "surrogate", "quality", "ceiling")
+PARTS = ("updates", "search", "surrogate", "quality", "ceiling", "rollout")
 
 
 def hartmann6(x: np.ndarray) -> np.ndarray:
@@ -363,7 +369,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
         nargs="+",
         choices=PARTS,
         default=list(PARTS),
-        help="which tables: updates (1), search (2), surrogate (3, 4), quality (5), ceiling (6)",
+        help="which tables: updates (1), search (2), surrogate (3, 4), quality (5), ceiling (6), "
+        "rollout (7)",
     )
     args = parser.parse_args(argv)
     th.set_num_threads(1)
@@ -380,7 +387,75 @@ def main(argv: list[str] | None = None) -> list[dict]:
         rows += quality_table(args)
     if "ceiling" in args.parts:
         rows += ceiling_table(args)
+    if "rollout" in args.parts:
+        rows += rollout_table(args)
     return rows
+
+
+def rollout_rates(net: list[int], steps: int, rounds: int) -> dict[str, list[float]]:
+    """Microseconds per step of SB3's predict, of predict_actions and of env.step, per round."""
+    from c2algos._sb3 import predict_actions
+
+    env = gym.make("C2HalfCheetah-v0")
+    model = AdaptiveBCTD3("MlpPolicy", env, policy_kwargs={"net_arch": net}, device="cpu")
+    policy = model.policy
+    obs, _ = env.reset(seed=0)
+    states = [obs]
+    for _ in range(steps - 1):
+        obs, *_ = env.step(env.action_space.sample())
+        states.append(obs)
+
+    def sb3(state):
+        action, _ = model.predict(state, deterministic=True)
+        return policy.scale_action(action)
+
+    def lean(state):
+        return policy.scale_action(predict_actions(policy, state, True))
+
+    actions = [np.clip(sb3(s), -1, 1) for s in states]
+    assert all(
+        np.array_equal(a, np.clip(lean(s), -1, 1)) for a, s in zip(actions, states, strict=True)
+    )
+
+    def timed(name: str) -> float:
+        env.reset(seed=0)
+        policy.set_training_mode(False)
+        start = time.perf_counter()
+        if name == "env.step":
+            for action in actions:
+                env.step(action)
+        else:
+            act = sb3 if name == "predict" else lean
+            for state in states:
+                act(state)
+        return (time.perf_counter() - start) / steps * 1e6
+
+    names = ["predict", "predict_actions", "env.step"]
+    times: dict[str, list[float]] = {name: [] for name in names}
+    for round_idx in range(rounds):
+        for name in names[round_idx % 3 :] + names[: round_idx % 3]:
+            times[name].append(timed(name))
+    env.close()
+    return times
+
+
+def rollout_table(args: argparse.Namespace) -> list[dict]:
+    times = rollout_rates(args.net, 1000, args.rounds)
+    ratio = statistics.median(
+        p / q for p, q in zip(times["predict"], times["predict_actions"], strict=True)
+    )
+    medians = {name: statistics.median(values) for name, values in times.items()}
+    print(f"\n7. rollout action choice per step, AdaptiveBCTD3 actor {args.net}, microseconds")
+    for name, value in medians.items():
+        print(f"   {name:<16} {value:8.1f}")
+    print(f"   predict / predict_actions: {ratio:.2f}x")
+    print(
+        "   action choice / env.step: "
+        f"{medians['predict'] / medians['env.step']:.2f} before, "
+        f"{medians['predict_actions'] / medians['env.step']:.2f} after"
+    )
+    return [row(f"rollout action choice us/step, predict_actions vs SB3 predict, net {args.net}",
+                medians["predict_actions"], medians["predict"], ratio)]  # fmt: skip
 
 
 def updates_table(args: argparse.Namespace) -> list[dict]:

@@ -13,8 +13,10 @@ from collections.abc import Callable
 from typing import TypeVar
 
 import numpy as np
+import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.utils import configure_logger
 
 Algorithm = TypeVar("Algorithm", bound=type[BaseAlgorithm])
@@ -73,3 +75,31 @@ def saves_torch_state(*names: str) -> Callable[[Algorithm], Algorithm]:
         return cls
 
     return decorate
+
+
+def predict_actions(
+    policy: BasePolicy, observation: np.ndarray, deterministic: bool = True
+) -> np.ndarray:
+    """SB3's ``policy.predict(observation, deterministic=...)[0]`` for a Box observation and
+    action space, without its per-call ``set_training_mode(False)`` walk of every module.
+
+    The caller puts the policy in eval mode once (``policy.set_training_mode(False)``) before a
+    run of calls, e.g. once per episode. Everything else is SB3's ``predict`` step by step, so
+    the actions are bit-identical to it: the observation as a tensor of its own dtype on the
+    policy's device (the policy casts it to float32), the private ``_predict`` (deterministic or
+    sampled: SAC and BCQ draw from torch's generator exactly as ``predict`` does) under
+    ``torch.inference_mode``, then ``unscale_action`` for a squashing policy (clip to the bounds
+    otherwise) and the batch dimension removed for a single observation.
+    """
+    obs = np.asarray(observation)
+    shape = policy.observation_space.shape
+    vectorized = obs.shape != shape  # SB3's is_vectorized_observation for a Box
+    obs_tensor = th.as_tensor(obs.reshape((-1, *shape)), device=policy.device)
+    with th.inference_mode():
+        actions = policy._predict(obs_tensor, deterministic=deterministic)
+    actions = actions.cpu().numpy().reshape((-1, *policy.action_space.shape))
+    if policy.squash_output:
+        actions = policy.unscale_action(actions)
+    else:
+        actions = np.clip(actions, policy.action_space.low, policy.action_space.high)
+    return actions if vectorized else actions.squeeze(axis=0)

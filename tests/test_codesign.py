@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 import optuna
 import pytest
+import torch as th
 from budgets import TINY, tiny_config
 from gymnasium import spaces
 
@@ -353,3 +354,30 @@ def test_the_env_is_built_once_on_the_way_into_the_loop(tmp_path, monkeypatch):
         assert len(built) == 1 and run.codesign.env is run._env
     finally:
         run._stack.close()
+
+
+@pytest.mark.parametrize("learner", ["adaptive_bc", "td3", "sac", "bcq"])
+def test_lean_actions_are_those_of_sb3s_predict_bit_for_bit(learner):
+    # The rollouts, evaluations and probe act through predict_actions (no eval-mode walk per
+    # step): same actions as model.predict, deterministic and sampled, one state or a batch.
+    from c2algos._sb3 import predict_actions
+    from c2algos.codesign.methods import LEARNERS
+
+    config = tiny_config()
+    env = gym.make(config.env_id, max_episode_steps=config.episode_length)
+    model = LEARNERS[learner](env, config, "cpu")
+    # A non-symmetric action box, so that unscale_action is not the identity.
+    model.policy.action_space = spaces.Box(-0.3, 0.7, env.action_space.shape, np.float32)
+    rng = np.random.default_rng(0)
+    states = rng.normal(size=(5, env.observation_space.shape[0]))
+    model.policy.set_training_mode(False)
+    for obs in (states[0], states, states.astype(np.float32)):
+        for deterministic in (True, False):
+            th.manual_seed(1)
+            expected, _ = model.predict(obs, deterministic=deterministic)
+            th.manual_seed(1)
+            actions = predict_actions(model.policy, obs, deterministic)
+            assert actions.shape == expected.shape and actions.dtype == expected.dtype
+            assert actions.tobytes() == expected.tobytes()
+            assert np.all(actions >= -0.3) and np.all(actions <= 0.7)
+    env.close()

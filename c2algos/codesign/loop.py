@@ -421,7 +421,11 @@ class CoDesign:
             "episodes": self.episodes_for(p.iteration),
             "env_steps": p.env_steps,
             "timing_s": {
+                # The rollouts of the iteration (training and evaluation episodes), and of
+                # that time the policy's action choice and the env's steps.
                 "env_steps": trainer.timing["env_s"],
+                "rollout_inference": trainer.timing["inference_s"],
+                "rollout_physics": trainer.timing["physics_s"],
                 "individual_updates": trainer.timing["ind_update_s"],
                 "population_updates": trainer.timing["pop_update_s"],
                 "surrogate_and_search": p.search_s,

@@ -19,7 +19,8 @@ returns (does the surrogate rank the designs?) and the mean overestimation.
 
 The probe must not change the run: it draws from no stream the run uses. Its states come from
 a generator of its own seed, its episodes run on envs of its own with fixed reset seeds, and
-its policy acts deterministically (no torch draws). A run with and without it writes the same
+its policy acts deterministically (no torch draws; SB3's ``predict`` without its per-step
+eval-mode walk, :func:`c2algos._sb3.predict_actions`). A run with and without it writes the same
 designs and episodes. The episodes of all probe designs step in lockstep, so the policy runs
 one batched forward pass per step.
 
@@ -40,6 +41,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 
+from c2algos._sb3 import predict_actions
 from c2algos.codesign.surrogate import QSurrogate
 
 __all__ = ["SurrogateProbe", "probe_designs"]
@@ -134,8 +136,9 @@ class SurrogateProbe:
         returns, discounted = np.zeros(k), np.zeros(k)
         running = np.ones(k, dtype=bool)
         discount = 1.0
+        model.policy.set_training_mode(False)  # once: predict_actions does not walk the modules
         while running.any():
-            actions, _ = model.predict(obs, deterministic=True)
+            actions = predict_actions(model.policy, obs, deterministic=True)
             for i in np.flatnonzero(running):
                 next_obs, reward, terminated, truncated, _ = self.envs[i].step(actions[i])
                 returns[i] += reward

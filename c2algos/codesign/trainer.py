@@ -23,6 +23,7 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.logger import Logger, configure
 
+from c2algos._sb3 import predict_actions
 from c2algos.codesign.buffers import (
     TRANSITION_KEYS,
     GrowingReplayBuffer,
@@ -56,6 +57,7 @@ def rollout(
     model: BaseAlgorithm,
     seed: int,
     noise: tuple[np.random.Generator, float] | None = None,
+    timing: dict[str, float] | None = None,
 ) -> Chunk:
     """One episode of ``model`` on ``env`` from ``reset(seed=seed)``; returns its transitions.
 
@@ -63,20 +65,35 @@ def rollout(
     ``noise = (rng, std)`` the TD3 family adds N(0, std) and SAC samples its own policy. A
     transition whose step reported ``info["physics_error"]`` is dropped: its next state is not
     a real state of the robot. ``c2 eval`` replays an evaluation through this same function.
+
+    The policy acts through :func:`c2algos._sb3.predict_actions` (SB3's ``predict`` without its
+    per-step eval-mode walk; the policy is put in eval mode once per episode), so the actions
+    are those of ``model.predict``, bit for bit. With ``timing``, the seconds spent choosing
+    actions (the actor's forward pass, scaling, noise) and stepping the env (``env.step``:
+    physics, reward, observation) are added to its ``"inference_s"`` and ``"physics_s"``.
     """
     policy = model.policy
     stochastic = noise is not None and isinstance(model, SAC)
+    deterministic = not stochastic
+    policy.set_training_mode(False)
+    clock = time.perf_counter
+    inference_s = physics_s = 0.0
     obs, _ = env.reset(seed=seed)
     rows: dict[str, list] = defaultdict(list)
     ret, length = 0.0, 0
     while True:
-        action, _ = model.predict(obs, deterministic=not stochastic)
+        start = clock()
+        action = predict_actions(policy, obs, deterministic)
         scaled = policy.scale_action(action)
         if noise is not None and not stochastic:
             rng, std = noise
             scaled = scaled + rng.normal(0.0, std, scaled.shape)
         scaled = np.clip(scaled, -1.0, 1.0)
-        next_obs, reward, terminated, truncated, info = env.step(policy.unscale_action(scaled))
+        env_action = policy.unscale_action(scaled)
+        stepped = clock()
+        next_obs, reward, terminated, truncated, info = env.step(env_action)
+        physics_s += clock() - stepped
+        inference_s += stepped - start
         ret += float(reward)
         length += 1
         if "physics_error" not in info:
@@ -92,6 +109,9 @@ def rollout(
     chunk = {k: np.asarray(v, dtype=np.float32) for k, v in rows.items()}
     chunk["episode_return"] = np.float64(ret)
     chunk["episode_length"] = np.int64(length)
+    if timing is not None:
+        timing["inference_s"] = timing.get("inference_s", 0.0) + inference_s
+        timing["physics_s"] = timing.get("physics_s", 0.0) + physics_s
     return chunk
 
 
@@ -187,7 +207,7 @@ class ConcurrentTrainer:
         Gaussian noise (SAC: its own sampling) when ``explore``; returns its transitions."""
         start = time.perf_counter()
         noise = (self.rng, self.config.exploration_noise) if explore else None
-        chunk = rollout(self.env, model or self.individual, seed, noise=noise)
+        chunk = rollout(self.env, model or self.individual, seed, noise=noise, timing=self.timing)
         self.timing["env_s"] += time.perf_counter() - start
         return chunk
 
