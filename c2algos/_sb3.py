@@ -14,10 +14,14 @@ from typing import TypeVar
 
 import numpy as np
 import torch as th
+from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.torch_layers import FlattenExtractor
 from stable_baselines3.common.utils import configure_logger
+from stable_baselines3.td3.policies import Actor as TD3Actor
+from stable_baselines3.td3.policies import TD3Policy
 
 Algorithm = TypeVar("Algorithm", bound=type[BaseAlgorithm])
 
@@ -77,6 +81,23 @@ def saves_torch_state(*names: str) -> Callable[[Algorithm], Algorithm]:
     return decorate
 
 
+def _direct_actor(policy: BasePolicy) -> th.nn.Module | None:
+    """The TD3 actor's output network ``mu`` when ``_predict`` is exactly ``mu`` of the float32
+    observation: SB3's ``TD3Policy`` (not a subclass with its own ``_predict``) and ``Actor`` on a
+    flat Box with the ``FlattenExtractor`` (its preprocessing is a float32 cast, its flattening of
+    a ``(batch, n)`` tensor a view). ``None`` for any other policy."""
+    actor = getattr(policy, "actor", None)
+    if (
+        type(policy)._predict is not TD3Policy._predict
+        or type(actor).forward is not TD3Actor.forward
+        or type(actor.features_extractor) is not FlattenExtractor
+        or not isinstance(policy.observation_space, spaces.Box)
+        or len(policy.observation_space.shape) != 1
+    ):
+        return None
+    return actor.mu
+
+
 def predict_actions(
     policy: BasePolicy, observation: np.ndarray, deterministic: bool = True
 ) -> np.ndarray:
@@ -85,18 +106,23 @@ def predict_actions(
 
     The caller puts the policy in eval mode once (``policy.set_training_mode(False)``) before a
     run of calls, e.g. once per episode. Everything else is SB3's ``predict`` step by step, so
-    the actions are bit-identical to it: the observation as a tensor of its own dtype on the
-    policy's device (the policy casts it to float32), the private ``_predict`` (deterministic or
-    sampled: SAC and BCQ draw from torch's generator exactly as ``predict`` does) under
-    ``torch.inference_mode``, then ``unscale_action`` for a squashing policy (clip to the bounds
-    otherwise) and the batch dimension removed for a single observation.
+    the actions are bit-identical to it: the observation as a tensor on the policy's device,
+    cast to float32, the private ``_predict`` (deterministic or sampled: SAC and BCQ draw from
+    torch's generator exactly as ``predict`` does; for SB3's TD3 policy its actor's ``mu``
+    directly, what ``_predict`` computes) under ``torch.inference_mode``, then
+    ``unscale_action`` for a squashing policy (clip to the bounds otherwise) and the batch
+    dimension removed for a single observation.
     """
     obs = np.asarray(observation)
     shape = policy.observation_space.shape
     vectorized = obs.shape != shape  # SB3's is_vectorized_observation for a Box
     obs_tensor = th.as_tensor(obs.reshape((-1, *shape)), device=policy.device)
+    mu = _direct_actor(policy)
     with th.inference_mode():
-        actions = policy._predict(obs_tensor, deterministic=deterministic)
+        if mu is not None:
+            actions = mu(obs_tensor.float())
+        else:
+            actions = policy._predict(obs_tensor, deterministic=deterministic)
     actions = actions.cpu().numpy().reshape((-1, *policy.action_space.shape))
     if policy.squash_output:
         actions = policy.unscale_action(actions)
