@@ -36,6 +36,11 @@ Prints five tables, all on one torch thread, in one process:
    set once per episode), beside one ``env.step`` of C2HalfCheetah-v0, an AdaptiveBCTD3 actor
    at ``--net``; the three are timed in alternation over ``--rounds`` rounds and the ratio is
    the median of the per-round ratios.
+8. replay sampling (``--parts sampling``): a batch of 256 from D_pop of 100k transitions and a
+   D_ind batch mixed 90/10 with it, the NumPy gather the buffers did before issue 45 (five
+   ``torch.as_tensor`` columns per sample, the terminal mask computed per batch) against the
+   device-resident gather (indices to the device, ``index_select`` of precomputed columns),
+   both on the CPU; rounds alternate, the ratio is the median of the per-round ratios.
 """
 
 from __future__ import annotations
@@ -85,7 +90,7 @@ _H_P = 1e-4 * np.array(
 )
 
 
-PARTS = ("updates", "search", "surrogate", "quality", "ceiling", "rollout")
+PARTS = ("updates", "search", "surrogate", "quality", "ceiling", "rollout", "sampling")
 
 
 def hartmann6(x: np.ndarray) -> np.ndarray:
@@ -370,7 +375,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         choices=PARTS,
         default=list(PARTS),
         help="which tables: updates (1), search (2), surrogate (3, 4), quality (5), ceiling (6), "
-        "rollout (7)",
+        "rollout (7), sampling (8)",
     )
     args = parser.parse_args(argv)
     th.set_num_threads(1)
@@ -389,6 +394,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
         rows += ceiling_table(args)
     if "rollout" in args.parts:
         rows += rollout_table(args)
+    if "sampling" in args.parts:
+        rows += sampling_table(args)
     return rows
 
 
@@ -555,6 +562,63 @@ def quality_table(args: argparse.Namespace) -> list[dict]:
     rows.append(row("Hartmann-6 best value, gp-ucb vs BoTorch (mean)", ours, stock,
                     target="ours >= stock"))  # fmt: skip
     return rows
+
+
+def numpy_samples(buffer: GrowingReplayBuffer, batch_inds: np.ndarray) -> tuple[th.Tensor, ...]:
+    """The gather of the buffers before issue 45 (NumPy rows, then one tensor per column)."""
+    terminal = buffer.dones[batch_inds] * (1.0 - buffer.timeouts[batch_inds])
+    columns = (
+        buffer.observations[batch_inds, 0],
+        buffer.actions[batch_inds, 0],
+        buffer.next_observations[batch_inds, 0],
+        terminal,
+        buffer.rewards[batch_inds],
+    )
+    return tuple(buffer.to_torch(column, copy=False) for column in columns)
+
+
+def sampling_table(args: argparse.Namespace) -> list[dict]:
+    from c2algos.codesign.buffers import MixedSampler
+
+    env = gym.make("C2HalfCheetah-v0")
+    rng = np.random.default_rng(0)
+    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+
+    def filled(n: int) -> GrowingReplayBuffer:
+        buffer = GrowingReplayBuffer(n, env.observation_space, env.action_space, "cpu")
+        obs = rng.normal(size=(n, obs_dim))
+        buffer.extend(obs, obs, rng.uniform(-1, 1, (n, act_dim)), rng.normal(size=n),
+                      rng.random(n) < 0.01, np.zeros(n))  # fmt: skip
+        return buffer
+
+    d_pop, d_ind = filled(100_000), filled(20_000)
+    mixed = MixedSampler(d_ind, d_pop, 0.1)
+    batches = 2000
+
+    def timed(lean: bool) -> float:
+        np.random.seed(0)
+        start = time.perf_counter()
+        for _ in range(batches):
+            for buffer, n in ((d_pop, 256), (d_ind, 230), (d_pop, 26)):
+                inds = np.random.randint(0, buffer.size(), size=n)
+                parts = buffer._get_samples(inds) if lean else numpy_samples(buffer, inds)
+            del parts
+        return (time.perf_counter() - start) / batches * 1e6
+
+    np.random.seed(0)
+    mixed.sample(256)  # the sampler itself runs (same rows either way: test_buffers.py)
+    times: dict[bool, list[float]] = {False: [], True: []}
+    for round_idx in range(args.rounds):
+        for lean in (False, True) if round_idx % 2 else (True, False):
+            times[lean].append(timed(lean))
+    env.close()
+    ratio = statistics.median(b / a for a, b in zip(times[True], times[False], strict=True))
+    before, after = statistics.median(times[False]), statistics.median(times[True])
+    print("\n8. replay sampling per gradient-step pair (D_pop 256 + D_ind 230/26), microseconds")
+    print(f"   NumPy gather (before) {before:8.1f}, device gather (after) {after:8.1f}")
+    print(f"   before / after: {ratio:.2f}x")
+    return [row("replay sampling us per step pair, device gather vs NumPy gather (CPU)",
+                after, before, ratio)]  # fmt: skip
 
 
 if __name__ == "__main__":

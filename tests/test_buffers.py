@@ -124,3 +124,65 @@ class _Env(gym.Env):
 
     def step(self, action):
         return np.zeros(5), 0.0, False, False, {}
+
+
+class _CopyingBuffer(GrowingReplayBuffer):
+    """Keeps its device tensors as copies even on the CPU: the path a GPU run takes."""
+
+    def _shares_host_memory(self) -> bool:
+        return False
+
+
+def _filled(buffer_class):
+    buffer = buffer_class(50, OBS, ACT, "cpu", initial_capacity=2)
+    obs, nxt, _, rew, _, _ = block(70)
+    dones = (np.arange(70) % 4 == 3).astype(float)
+    timeouts = (np.arange(70) % 8 == 7).astype(float)
+    act = np.stack([np.sin(rew), np.cos(rew)], axis=1)
+    buffer.extend(obs[:9], nxt[:9], act[:9], rew[:9], dones[:9], timeouts[:9])  # grows
+    for i in range(9, 12):  # SB3's per-step add
+        info = {"TimeLimit.truncated": bool(timeouts[i])}
+        buffer.add(obs[i], nxt[i], act[i], rew[i : i + 1], dones[i : i + 1], [info])
+    buffer.extend(obs[12:], nxt[12:], act[12:], rew[12:], dones[12:], timeouts[12:])  # wraps
+    return buffer
+
+
+@pytest.mark.parametrize("buffer_class", [GrowingReplayBuffer, _CopyingBuffer])
+def test_device_samples_are_the_numpy_rows_drawn_by_numpys_global_generator(buffer_class):
+    # The batch gathered on the device is, bit for bit, what SB3's NumPy path gives for the
+    # indices np.random draws (so a CPU run samples what it sampled before the device tensors).
+    buffer = _filled(buffer_class)
+    assert buffer.full and buffer.size() == 50
+    np.random.seed(3)
+    batch = buffer.sample(64)
+    np.random.seed(3)
+    index = np.random.randint(0, 50, size=64)
+    expected = (
+        buffer.observations[index, 0],
+        buffer.actions[index, 0],
+        buffer.next_observations[index, 0],
+        buffer.dones[index] * (1.0 - buffer.timeouts[index]),
+        buffer.rewards[index],
+    )
+    for tensor, array in zip(batch[:5], expected, strict=True):
+        assert tensor.dtype == th.float32 and tensor.is_contiguous()
+        assert tensor.numpy().tobytes() == array.astype(np.float32).tobytes()
+    # 70 rows through a 50-row buffer: the oldest 20 were overwritten.
+    assert sorted(buffer.rewards[:, 0].tolist()) == list(range(20, 70))
+
+
+def test_on_the_cpu_the_device_tensors_are_views_of_the_numpy_rows():
+    buffer = _filled(GrowingReplayBuffer)
+    column = buffer._device_columns["observations"]
+    assert column.data_ptr() == buffer.observations.ctypes.data  # no second copy
+
+
+def test_state_buffer_sample_tensor_is_sample_on_the_device():
+    d_init = StateBuffer(capacity=5, obs_dim=3, device="cpu")
+    for i in range(8):
+        d_init.add(np.arange(3.0) + i)
+    tensor = d_init.sample_tensor(4, np.random.default_rng(1))
+    array = d_init.sample(4, np.random.default_rng(1))
+    assert isinstance(tensor, th.Tensor) and tensor.dtype == th.float32
+    np.testing.assert_array_equal(tensor.numpy(), array)
+    assert d_init.sample(10, np.random.default_rng(0)).shape == (5, 3)  # all of them

@@ -6,6 +6,14 @@ observation space's dtype, float64 for MuJoCo). :class:`GrowingReplayBuffer` is 
 ``ReplayBuffer``, so any SB3 off-policy algorithm trains from it unchanged, but stores float32
 and doubles its arrays only as transitions arrive; sampling makes the batch's tensors straight
 from the float32 rows (no dtype casts, no second copy).
+
+The rows also live as torch tensors on the run's device (:attr:`GrowingReplayBuffer.device`):
+on the CPU these are views of the NumPy arrays (no second copy), on a GPU a copy in its memory
+written once per stored block of transitions. A sample draws its indices from NumPy's global
+generator exactly as SB3 does (so a CPU run samples the same rows as before), moves those
+indices to the device (the only host-to-device copy of a gradient step) and gathers the batch
+there: no per-column copies, no casts. :class:`StateBuffer` (D_init) keeps its states on the
+device likewise, and :class:`MixedSampler` joins its two shares there.
 """
 
 from __future__ import annotations
@@ -63,6 +71,41 @@ class GrowingReplayBuffer(ReplayBuffer):
             handle_timeout_termination=True,
         )
         self.observation_space = observation_space
+        # dones * (1 - timeouts): SB3's TD-target mask, computed once per stored row.
+        self.terminals = np.zeros_like(self.dones)
+        self._make_device_columns()
+
+    _COLUMNS = ("observations", "actions", "next_observations", "terminals", "rewards")
+
+    def _shares_host_memory(self) -> bool:
+        """Whether the device tensors are views of the NumPy arrays (on the CPU)."""
+        return self.device.type == "cpu"
+
+    def _make_device_columns(self, keep: int = 0) -> None:
+        """The device tensors of the sampled columns, 2-D ``(rows, width)``: views of the NumPy
+        arrays on the CPU; on another device new tensors holding the first ``keep`` rows of
+        the old ones."""
+        old = getattr(self, "_device_columns", {})
+        columns = {}
+        for name in self._COLUMNS:
+            array = getattr(self, name)
+            view = th.from_numpy(array.reshape(len(array), -1))
+            if self._shares_host_memory():
+                columns[name] = view
+            else:
+                tensor = th.zeros(view.shape, dtype=view.dtype, device=self.device)
+                if keep:
+                    tensor[:keep] = old[name][:keep]
+                columns[name] = tensor
+        self._device_columns = columns
+
+    def _store_on_device(self, start: int, stop: int) -> None:
+        """Copy rows ``start:stop`` of the NumPy arrays to the device tensors (not on a CPU)."""
+        if self._shares_host_memory():
+            return
+        for name, tensor in self._device_columns.items():
+            array = getattr(self, name)[start:stop]
+            tensor[start:stop] = th.from_numpy(array.reshape(stop - start, -1)).to(self.device)
 
     @property
     def capacity_allocated(self) -> int:
@@ -75,16 +118,20 @@ class GrowingReplayBuffer(ReplayBuffer):
         if self.full or needed <= self.buffer_size or self.buffer_size == self.max_size:
             return
         capacity = min(self.max_size, max(needed, 2 * self.buffer_size))
-        for name in TRANSITION_KEYS:
+        for name in (*TRANSITION_KEYS, "terminals"):
             old = getattr(self, name)
             new = np.zeros((capacity, *old.shape[1:]), dtype=old.dtype)
             new[: self.pos] = old[: self.pos]
             setattr(self, name, new)
         self.buffer_size = capacity
+        self._make_device_columns(keep=self.pos)
 
     def add(self, obs, next_obs, action, reward, done, infos) -> None:  # noqa: D102
         self._reserve(1)
+        pos = self.pos
         super().add(obs, next_obs, action, reward, done, infos)
+        self.terminals[pos] = self.dones[pos] * (1.0 - self.timeouts[pos])
+        self._store_on_device(pos, pos + 1)
 
     def extend(
         self,
@@ -115,6 +162,9 @@ class GrowingReplayBuffer(ReplayBuffer):
                 array = getattr(self, name)
                 block = np.asarray(column[start : start + k], dtype=np.float32)
                 array[self.pos : self.pos + k] = block.reshape(k, *array.shape[1:])
+            rows = slice(self.pos, self.pos + k)
+            self.terminals[rows] = self.dones[rows] * (1.0 - self.timeouts[rows])
+            self._store_on_device(self.pos, self.pos + k)
             self.pos += k
             start += k
             if self.pos == self.buffer_size:
@@ -123,16 +173,20 @@ class GrowingReplayBuffer(ReplayBuffer):
     def _get_samples(
         self, batch_inds: np.ndarray, env: VecNormalize | None = None
     ) -> ReplayBufferSamples:
-        # One env, so no env index to draw; the indexed float32 rows become the tensors as they are.
-        terminal = self.dones[batch_inds] * (1.0 - self.timeouts[batch_inds])
-        columns = (
-            self._normalize_obs(self.observations[batch_inds, 0], env),
-            self.actions[batch_inds, 0],
-            self._normalize_obs(self.next_observations[batch_inds, 0], env),
-            terminal,
-            self._normalize_reward(self.rewards[batch_inds], env),
+        if env is not None:  # VecNormalize: SB3's normalisation of the NumPy rows
+            columns = (
+                self._normalize_obs(self.observations[batch_inds, 0], env),
+                self.actions[batch_inds, 0],
+                self._normalize_obs(self.next_observations[batch_inds, 0], env),
+                self.terminals[batch_inds],
+                self._normalize_reward(self.rewards[batch_inds], env),
+            )
+            return ReplayBufferSamples(*(self.to_torch(column, copy=False) for column in columns))
+        # One env, so no env index to draw; the rows are gathered on the device.
+        index = th.as_tensor(batch_inds, device=self.device)
+        return ReplayBufferSamples(
+            *(self._device_columns[name].index_select(0, index) for name in self._COLUMNS)
         )
-        return ReplayBufferSamples(*(self.to_torch(column, copy=False) for column in columns))
 
 
 class StateBuffer:
@@ -141,11 +195,15 @@ class StateBuffer:
     Args:
         capacity: the most states kept.
         obs_dim: size of an observation.
+        device: where the states are kept (a torch device).
     """
 
-    def __init__(self, capacity: int, obs_dim: int) -> None:
+    def __init__(self, capacity: int, obs_dim: int, device: th.device | str = "cpu") -> None:
         self.capacity = int(capacity)
-        self._data = np.zeros((min(1024, self.capacity), obs_dim), dtype=np.float32)
+        self.device = th.device(device)
+        self._data = th.zeros(
+            (min(1024, self.capacity), obs_dim), dtype=th.float32, device=self.device
+        )
         self.pos = 0
         self.full = False
 
@@ -154,15 +212,24 @@ class StateBuffer:
 
     def add(self, obs: np.ndarray) -> None:
         if not self.full and self.pos == len(self._data) and len(self._data) < self.capacity:
-            grown = np.zeros(
-                (min(self.capacity, 2 * len(self._data)), self._data.shape[1]), np.float32
-            )
+            rows = min(self.capacity, 2 * len(self._data))
+            grown = th.zeros((rows, self._data.shape[1]), dtype=th.float32, device=self.device)
             grown[: self.pos] = self._data[: self.pos]
             self._data = grown
-        self._data[self.pos] = obs
+        self._data[self.pos] = th.as_tensor(np.asarray(obs, np.float32), device=self.device)
         self.pos += 1
         if self.pos == self.capacity:
             self.full, self.pos = True, 0
+
+    def sample_tensor(self, n: int, rng: np.random.Generator) -> th.Tensor:
+        """:meth:`sample` as a float32 tensor on the buffer's device (the same draws)."""
+        size = len(self)
+        if size == 0:
+            raise ValueError("D_init is empty: no initial state has been collected yet")
+        if size <= n:
+            return self._data[:size].clone()
+        index = th.as_tensor(rng.integers(0, size, size=n), device=self.device)
+        return self._data.index_select(0, index)
 
     def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
         """``n`` states drawn uniformly with replacement (all of them if fewer are stored).
@@ -171,15 +238,13 @@ class StateBuffer:
             n: how many states.
             rng: the generator to draw with.
 
+        Returns:
+            ``[n, obs_dim]`` float32 NumPy array (:meth:`sample_tensor`: the same on the device).
+
         Raises:
             ValueError: when no state is stored yet.
         """
-        size = len(self)
-        if size == 0:
-            raise ValueError("D_init is empty: no initial state has been collected yet")
-        if size <= n:
-            return self._data[:size].copy()
-        return self._data[rng.integers(0, size, size=n)]
+        return self.sample_tensor(n, rng).cpu().numpy()
 
 
 class MixedSampler:

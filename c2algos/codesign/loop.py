@@ -387,7 +387,7 @@ class CoDesign:
             on_probe(
                 self.probe.measure(
                     trainer.surrogate_model,
-                    trainer.d_init.sample,
+                    trainer.d_init.sample_tensor,
                     trainer.morph_slice,
                     p.iteration,
                 )

@@ -25,7 +25,8 @@ class QSurrogate:
     Args:
         model: the population network: a c2algos algorithm (``TD3BC``, ``TD3``, ``SAC``,
             ``BCQ``, ...), which provides ``policy_value(observations)``.
-        initial_states: ``[S, obs_dim]`` observations sampled from D_init.
+        initial_states: ``[S, obs_dim]`` observations sampled from D_init (an array or a
+            tensor; ``StateBuffer.sample_tensor`` gives them on the model's device).
         morph_slice: where the design sits in the observation (the last entries).
         chunk_rows: maximum rows (candidates x states) per forward pass; a few thousand keep
             the activations in the CPU's caches.
@@ -47,7 +48,7 @@ class QSurrogate:
                 "algorithms (c2algos.TD3, c2algos.SAC, TD3BC, AdaptiveBCTD3, BCQ)"
             )
         self.model = model
-        self.states = th.as_tensor(np.asarray(initial_states, np.float32), device=model.device)
+        self.states = th.as_tensor(initial_states, dtype=th.float32, device=model.device)
         self.morph_slice = morph_slice
         self.chunk_rows = chunk_rows
         self.n_evaluations = 0

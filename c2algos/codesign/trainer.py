@@ -143,7 +143,7 @@ class ConcurrentTrainer:
         self.d_pop = GrowingReplayBuffer(
             config.pop_buffer_size, env.observation_space, env.action_space, device
         )
-        self.d_init = StateBuffer(config.init_buffer_size, obs_dim)
+        self.d_init = StateBuffer(config.init_buffer_size, obs_dim, device)
         if method.population is None:  # single network: it trains on D_pop
             self.population = None
             self.d_ind = self.d_pop
@@ -259,7 +259,9 @@ class ConcurrentTrainer:
 
     def surrogate(self, n_states: int, rng: np.random.Generator) -> QSurrogate:
         """The Q-surrogate on ``n_states`` initial states drawn from D_init."""
-        return QSurrogate(self.surrogate_model, self.d_init.sample(n_states, rng), self.morph_slice)
+        return QSurrogate(
+            self.surrogate_model, self.d_init.sample_tensor(n_states, rng), self.morph_slice
+        )
 
     # ------------------------------------------------------------------ checkpointing
     def state_dict(self) -> dict[str, Any]:
