@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import numpy as np
 from gymnasium.envs.mujoco.half_cheetah_v5 import HalfCheetahEnv
+from numpy.typing import NDArray
 
 from c2envs.morph_spec import MorphSpec
 from c2envs.mujoco_base import MujocoMorphologyMixin
@@ -152,3 +154,11 @@ class C2HalfCheetahEnv(MujocoMorphologyMixin, HalfCheetahEnv):
     """
 
     morph_spec = SPEC
+
+    def _get_obs(self) -> NDArray[np.float64]:
+        # HalfCheetah-v5's observation (qpos without rootx, qvel) and the design, in one
+        # concatenation instead of two (the same values: a step costs less).
+        qpos = self.data.qpos
+        if self._exclude_current_positions_from_observation:
+            qpos = qpos[1:]
+        return np.concatenate((qpos, self.data.qvel, self._morph))

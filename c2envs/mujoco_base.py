@@ -45,10 +45,11 @@ from numpy.typing import NDArray
 from c2envs._gymnasium import ezpickle_args
 from c2envs.morph_spec import Bound, MorphSpec
 from c2envs.morphology import MorphLike, MorphologyMixin
-from c2envs.physics import step_problem
+from c2envs.physics import ABSURD, step_problem
 from c2envs.rendering import check_render_mode, has_display
 
 MASS_MODELS = ("density", "fixed_total")
+_ABSURD_SQUARED = ABSURD * ABSURD
 
 _FREE = mujoco.mjtJoint.mjJNT_FREE
 _SLIDE = mujoco.mjtJoint.mjJNT_SLIDE
@@ -347,6 +348,16 @@ class MujocoMorphologyMixin(MorphologyMixin):
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float64], float, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = super().step(action)
+        # The hot path: step_problem's own first test inlined (one dot product of the flat
+        # float64 observation _get_obs concatenates, which fails on NaN, inf and huge values)
+        # and no MuJoCo warning (count_nonzero: faster than .any() on this strided view).
+        if (
+            abs(reward) <= ABSURD
+            and float(obs @ obs) <= _ABSURD_SQUARED
+            and not np.count_nonzero(self._warning_counts)
+        ):
+            self._last_valid_obs = obs
+            return obs, reward, terminated, truncated, info
         # An inf or huge action is clipped to the control range by MuJoCo without a warning,
         # but makes the control cost, hence the reward, non-finite or absurd (step_problem).
         problem = step_problem(obs, reward)
