@@ -52,7 +52,13 @@ def check_run_directory(run_dir, config):
             "population_updates",
             "surrogate_and_search",
             "checkpointing",
+            "rollout_inference",
+            "rollout_physics",
         }
+        # The action choice and the env steps are parts of the rollouts' time.
+        timing = d["timing_s"]
+        assert 0 < timing["rollout_inference"] and 0 < timing["rollout_physics"]
+        assert timing["rollout_inference"] + timing["rollout_physics"] <= timing["env_steps"]
     rundir = RunDirectory(run_dir)
     summary = rundir.read_summary()
     assert summary["status"] == "complete"
