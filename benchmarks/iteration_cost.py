@@ -51,7 +51,9 @@ def measure(env_id: str, method: str, profile: str, episodes: int) -> dict[str, 
         trainer.evaluate([derive_seed(cfg.seed, 1, k) for k in range(cfg.eval_episodes)])
         eval_s = time.perf_counter() - start
         start = time.perf_counter()
-        loop.probe.measure(trainer.surrogate_model, trainer.d_init.sample, trainer.morph_slice, 0)
+        loop.probe.measure(
+            trainer.surrogate_model, trainer.d_init.sample_tensor, trainer.morph_slice, 0
+        )
         probe_s = time.perf_counter() - start
     finally:
         loop.close()

@@ -39,6 +39,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from c2algos._sb3 import predict_actions
@@ -89,7 +90,7 @@ class SurrogateProbe:
     def measure(
         self,
         model: BaseAlgorithm,
-        initial_states: Callable[[int, np.random.Generator], np.ndarray],
+        initial_states: Callable[[int, np.random.Generator], np.ndarray | th.Tensor],
         morph_slice: slice,
         iteration: int,
     ) -> dict[str, Any]:
@@ -98,7 +99,7 @@ class SurrogateProbe:
         Args:
             model: the network that scores designs (``ConcurrentTrainer.surrogate_model``).
             initial_states: draws ``n`` states from D_init with a generator
-                (``StateBuffer.sample``).
+                (``StateBuffer.sample_tensor``, or ``StateBuffer.sample``).
             morph_slice: where the design sits in the observation.
             iteration: the design iteration just finished.
         """
