@@ -57,7 +57,7 @@ def check_run_directory(run_dir, config):
         }
         # The action choice and the env steps are parts of the rollouts' time.
         timing = d["timing_s"]
-        assert 0 < timing["rollout_inference"] and 0 < timing["rollout_physics"]
+        assert timing["rollout_inference"] > 0 and timing["rollout_physics"] > 0
         assert timing["rollout_inference"] + timing["rollout_physics"] <= timing["env_steps"]
     rundir = RunDirectory(run_dir)
     summary = rundir.read_summary()
@@ -387,3 +387,104 @@ def test_lean_actions_are_those_of_sb3s_predict_bit_for_bit(learner):
             assert actions.tobytes() == expected.tobytes()
             assert np.all(actions >= -0.3) and np.all(actions <= 0.7)
     env.close()
+
+
+class _Batches:
+    """Replays fixed batches (the same for the stacked and the one-by-one updates)."""
+
+    def __init__(self, batches):
+        self.batches, self.next = batches, 0
+
+    def sample(self, batch_size, env=None):
+        batch = self.batches[self.next % len(self.batches)]
+        self.next += 1
+        return batch
+
+
+def _stack_pair(steps):
+    from stable_baselines3.common.logger import configure
+
+    from c2algos.codesign.buffers import GrowingReplayBuffer
+    from c2algos.codesign.methods import LEARNERS
+
+    config = tiny_config(net_arch=[32, 32], target_policy_noise=0.0, policy_delay=2)
+    env = gym.make(config.env_id, max_episode_steps=40)
+    th.manual_seed(0)
+    population = LEARNERS["td3bc"](env, config, "cpu")
+    individual = LEARNERS["adaptive_bc"](env, config, "cpu")
+    buffer = GrowingReplayBuffer(1000, env.observation_space, env.action_space, "cpu")
+    rng = np.random.default_rng(0)
+    n, obs_dim = 400, env.observation_space.shape[0]
+    obs = rng.normal(size=(n, obs_dim))
+    buffer.extend(obs, obs + rng.normal(0, 0.1, obs.shape), rng.uniform(-1, 1, (n, 6)),
+                  rng.normal(size=n), rng.random(n) < 0.05, np.zeros(n))  # fmt: skip
+    np.random.seed(0)
+    batches = [[buffer.sample(32) for _ in range(steps)] for _ in range(2)]
+    for model, own in zip((population, individual), batches, strict=True):
+        model.replay_buffer = _Batches(own)
+        model.set_logger(configure(None, []))
+    env.close()
+    return population, individual
+
+
+def test_stacked_updates_take_the_same_steps_as_one_by_one_within_float_tolerance():
+    # 100 gradient steps of the population (TD3BC) and the individual (AdaptiveBCTD3), the same
+    # batches: together as batched products (stacked_train) and each model's train() alone.
+    import copy
+
+    from c2algos.td3 import stacked_train
+
+    steps = 100
+    alone = _stack_pair(steps)
+    stacked = tuple(copy.deepcopy(m) for m in alone)
+    for a, b in zip(alone, stacked, strict=True):
+        assert all(
+            th.equal(p, q)
+            for p, q in zip(a.policy.parameters(), b.policy.parameters(), strict=True)
+        )
+    keys = ("train/critic_loss", "train/actor_loss", "train/bc_loss", "train/q_normaliser")
+    losses = {"alone": [], "stacked": []}
+    for _ in range(steps):
+        for model in alone:
+            model.train(gradient_steps=1, batch_size=32)
+        stacked_train(list(stacked), gradient_steps=1, batch_size=32)
+        for name, models in (("alone", alone), ("stacked", stacked)):
+            losses[name].append(
+                [m.logger.name_to_value.get(k, np.nan) for m in models for k in keys]
+            )
+    a, b = np.array(losses["alone"]), np.array(losses["stacked"])
+    np.testing.assert_allclose(b, a, rtol=1e-4, atol=1e-6)
+    assert np.std(a[:, 0]) > 0  # the losses moved: the steps trained something
+    for x, y in zip(alone, stacked, strict=True):
+        assert x.n_updates == y.n_updates == steps
+        for p, q in zip(x.policy.parameters(), y.policy.parameters(), strict=True):
+            th.testing.assert_close(q, p, rtol=1e-4, atol=1e-5)
+
+
+@pytest.mark.parametrize("method", ["c2", "coadapt_sp"])
+def test_the_trainers_stacked_updates_take_every_networks_steps(method):
+    # The shared steps stacked, the rest of the individual's alone; a pair that cannot be
+    # stacked (SAC) keeps the one-by-one updates.
+    from c2algos.codesign import CoDesign
+    from c2algos.td3 import stacking_problem
+
+    config = tiny_config(method=method, pop_updates_per_episode=12, ind_updates_per_episode=20)
+    loop = CoDesign(config)
+    trainer = loop.trainer
+    trainer.stacked_updates = True
+    try:
+        trainer.start_design(np.asarray(loop.choose_design(0)["morph"]))
+        trainer.train_episode(0, update=False)
+        assert trainer._can_stack() == (method == "c2")
+        assert (stacking_problem([trainer.population, trainer.individual]) is None) == (
+            method == "c2"
+        )
+        before = [p.detach().clone() for p in trainer.population.policy.parameters()]
+        for episode in (1, 2):
+            trainer.train_episode(episode)
+        assert trainer.population.n_updates == 24 and trainer.individual.n_updates == 40
+        after = list(trainer.population.policy.parameters())
+        assert any(not th.equal(a, b) for a, b in zip(after, before, strict=True))
+        assert trainer.timing["pop_update_s"] > 0 and trainer.timing["ind_update_s"] > 0
+    finally:
+        loop.close()

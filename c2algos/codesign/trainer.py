@@ -33,6 +33,7 @@ from c2algos.codesign.buffers import (
 from c2algos.codesign.config import RunConfig
 from c2algos.codesign.methods import LEARNERS, MethodSpec
 from c2algos.codesign.surrogate import QSurrogate
+from c2algos.td3 import stacked_train, stacking_problem
 from c2algos.weights import copy_weights
 
 Chunk = dict[str, np.ndarray]
@@ -124,6 +125,14 @@ class ConcurrentTrainer:
         config: the run's hyperparameters.
         device: torch device for both networks.
         log_dir: where the SB3 loggers write (``None``: no files).
+        stacked_updates: run the gradient steps the two networks share in an episode
+            (``min(pop_updates_per_episode, ind_updates_per_episode)``) as one batched
+            computation (:func:`c2algos.td3.stacked_train`), then the rest of the one with more
+            alone. Off by default: the same algorithm, but not the same bits or draw order as
+            the population's steps followed by the individual's, so records change. Only for
+            two fp32 TD3-family networks of one architecture (``c2``, ``random``, the TD3
+            baselines); other pairs (SAC, BCQ) keep the one-by-one updates. The stacked steps'
+            time is split evenly between ``population_updates`` and ``individual_updates``.
     """
 
     def __init__(
@@ -133,8 +142,10 @@ class ConcurrentTrainer:
         config: RunConfig,
         device: str = "cpu",
         log_dir: Path | None = None,
+        stacked_updates: bool = False,
     ) -> None:
         self.env, self.method, self.config, self.device = env, method, config, device
+        self.stacked_updates = stacked_updates
         # One log for every individual of the run: a fresh individual per design (no copy)
         # continues it instead of reopening, and so truncating, its progress.csv.
         self.individual_logger = make_logger(log_dir and log_dir / "individual")
@@ -231,9 +242,18 @@ class ConcurrentTrainer:
             self.individual.on_episode_end(episode_return)
         self.individual.logger.record("rollout/episode_return", episode_return)
         cfg = self.config
+        pop_steps, ind_steps = cfg.pop_updates_per_episode, cfg.ind_updates_per_episode
+        if self._can_stack():
+            shared = min(pop_steps, ind_steps)
+            start = time.perf_counter()
+            stacked_train([self.population, self.individual], shared, cfg.batch_size)
+            half = (time.perf_counter() - start) / 2
+            self.timing["pop_update_s"] += half
+            self.timing["ind_update_s"] += half
+            pop_steps, ind_steps = pop_steps - shared, ind_steps - shared
         for model, buffer, steps, clock in (
-            (self.population, self.d_pop, cfg.pop_updates_per_episode, "pop_update_s"),
-            (self.individual, self.d_ind, cfg.ind_updates_per_episode, "ind_update_s"),
+            (self.population, self.d_pop, pop_steps, "pop_update_s"),
+            (self.individual, self.d_ind, ind_steps, "ind_update_s"),
         ):
             if model is None:
                 continue
@@ -243,6 +263,18 @@ class ConcurrentTrainer:
                 self.timing[clock] += time.perf_counter() - start
             # One row per episode in each SB3 log (progress.csv), indexed by gradient steps.
             model.logger.dump(step=model.n_updates)
+
+    def _can_stack(self) -> bool:
+        """Whether this episode's shared gradient steps run stacked (``stacked_updates``)."""
+        cfg = self.config
+        return (
+            self.stacked_updates
+            and self.population is not None
+            and min(cfg.pop_updates_per_episode, cfg.ind_updates_per_episode) > 0
+            and self.d_pop.size() >= cfg.batch_size
+            and self.d_ind.size() >= cfg.batch_size
+            and stacking_problem([self.population, self.individual]) is None
+        )
 
     def train_episode(self, seed: int, collector: str = "individual", update: bool = True) -> Chunk:
         """Collect one episode with ``collector``'s policy, store it, and (``update``) learn."""
