@@ -41,6 +41,10 @@ Prints five tables, all on one torch thread, in one process:
    ``torch.as_tensor`` columns per sample, the terminal mask computed per batch) against the
    device-resident gather (indices to the device, ``index_select`` of precomputed columns),
    both on the CPU; rounds alternate, the ratio is the median of the per-round ratios.
+9. stacked updates (``--parts stacked``): ``--updates`` shared gradient steps of the
+   population (TD3BC on D_pop) and the individual (AdaptiveBCTD3), ``--net``, batch 256, as
+   ``c2algos.td3.stacked_train`` against the two ``train()`` calls one after the other (the
+   default); rounds alternate, the ratio is the median of the per-round ratios.
 """
 
 from __future__ import annotations
@@ -90,7 +94,7 @@ _H_P = 1e-4 * np.array(
 )
 
 
-PARTS = ("updates", "search", "surrogate", "quality", "ceiling", "rollout", "sampling")
+PARTS = ("updates", "search", "surrogate", "quality", "ceiling", "rollout", "sampling", "stacked")
 
 
 def hartmann6(x: np.ndarray) -> np.ndarray:
@@ -375,7 +379,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         choices=PARTS,
         default=list(PARTS),
         help="which tables: updates (1), search (2), surrogate (3, 4), quality (5), ceiling (6), "
-        "rollout (7), sampling (8)",
+        "rollout (7), sampling (8), stacked (9)",
     )
     args = parser.parse_args(argv)
     th.set_num_threads(1)
@@ -396,6 +400,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
         rows += rollout_table(args)
     if "sampling" in args.parts:
         rows += sampling_table(args)
+    if "stacked" in args.parts:
+        rows += stacked_table(args)
     return rows
 
 
@@ -619,6 +625,40 @@ def sampling_table(args: argparse.Namespace) -> list[dict]:
     print(f"   before / after: {ratio:.2f}x")
     return [row("replay sampling us per step pair, device gather vs NumPy gather (CPU)",
                 after, before, ratio)]  # fmt: skip
+
+
+def stacked_table(args: argparse.Namespace) -> list[dict]:
+    from c2algos.td3 import stacked_train
+
+    env, data = collect("C2HalfCheetah-v0", 3, 2000, 0)
+    kwargs = learner_kwargs(args.net, None)
+    population = TD3BC("MlpPolicy", env, **kwargs)
+    individual = AdaptiveBCTD3("MlpPolicy", env, **kwargs)
+    for model in (population, individual):
+        model.replay_buffer = growing_buffer(env, data)
+        model.set_logger(configure(None, []))
+    models = [population, individual]
+
+    def timed(stacked: bool) -> float:
+        start = time.perf_counter()
+        if stacked:
+            stacked_train(models, args.updates, 256)
+        else:
+            for model in models:
+                model.train(gradient_steps=args.updates, batch_size=256)
+        return args.updates / (time.perf_counter() - start)
+
+    timed(True), timed(False)  # warm-up
+    rates: dict[bool, list[float]] = {False: [], True: []}
+    for round_idx in range(args.rounds):
+        for stacked in (False, True) if round_idx % 2 else (True, False):
+            rates[stacked].append(timed(stacked))
+    env.close()
+    ratio = statistics.median(s / o for s, o in zip(rates[True], rates[False], strict=True))
+    stacked, alone = statistics.median(rates[True]), statistics.median(rates[False])
+    print(f"\n9. stacked updates (TD3BC + AdaptiveBCTD3), net {args.net}, batch 256, step pairs/s")
+    print(f"   one by one {alone:8.1f}, stacked {stacked:8.1f}: {ratio:.2f}x")
+    return [row(f"step pairs/s stacked vs one by one, net {args.net}", stacked, alone, ratio)]
 
 
 if __name__ == "__main__":
