@@ -43,7 +43,7 @@ Prints five tables, all on one torch thread, in one process:
    both on the CPU; rounds alternate, the ratio is the median of the per-round ratios.
 9. stacked updates (``--parts stacked``): ``--updates`` shared gradient steps of the
    population (TD3BC on D_pop) and the individual (AdaptiveBCTD3), ``--net``, batch 256, as
-   ``c2algos.td3.stacked_train`` against the two ``train()`` calls one after the other (the
+   ``c2algos.stacked.stacked_train`` against the two ``train()`` calls one after the other (the
    default); rounds alternate, the ratio is the median of the per-round ratios.
 """
 
@@ -628,7 +628,7 @@ def sampling_table(args: argparse.Namespace) -> list[dict]:
 
 
 def stacked_table(args: argparse.Namespace) -> list[dict]:
-    from c2algos.td3 import stacked_train
+    from c2algos.stacked import stacked_train
 
     env, data = collect("C2HalfCheetah-v0", 3, 2000, 0)
     kwargs = learner_kwargs(args.net, None)

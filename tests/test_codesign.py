@@ -432,7 +432,7 @@ def test_stacked_updates_take_the_same_steps_as_one_by_one_within_float_toleranc
     # batches: together as batched products (stacked_train) and each model's train() alone.
     import copy
 
-    from c2algos.td3 import stacked_train
+    from c2algos.stacked import stacked_train
 
     steps = 100
     alone = _stack_pair(steps)
@@ -466,7 +466,7 @@ def test_the_trainers_stacked_updates_take_every_networks_steps(method):
     # The shared steps stacked, the rest of the individual's alone; a pair that cannot be
     # stacked (SAC) keeps the one-by-one updates.
     from c2algos.codesign import CoDesign
-    from c2algos.td3 import stacking_problem
+    from c2algos.stacked import stacking_problem
 
     config = tiny_config(method=method, pop_updates_per_episode=12, ind_updates_per_episode=20)
     loop = CoDesign(config)

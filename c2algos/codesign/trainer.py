@@ -33,7 +33,7 @@ from c2algos.codesign.buffers import (
 from c2algos.codesign.config import RunConfig
 from c2algos.codesign.methods import LEARNERS, MethodSpec
 from c2algos.codesign.surrogate import QSurrogate
-from c2algos.td3 import stacked_train, stacking_problem
+from c2algos.stacked import stacked_train, stacking_problem
 from c2algos.weights import copy_weights
 
 Chunk = dict[str, np.ndarray]
@@ -127,7 +127,7 @@ class ConcurrentTrainer:
         log_dir: where the SB3 loggers write (``None``: no files).
         stacked_updates: run the gradient steps the two networks share in an episode
             (``min(pop_updates_per_episode, ind_updates_per_episode)``) as one batched
-            computation (:func:`c2algos.td3.stacked_train`), then the rest of the one with more
+            computation (:func:`c2algos.stacked.stacked_train`), then the rest of the one with more
             alone. Off by default: the same algorithm, but not the same bits or draw order as
             the population's steps followed by the individual's, so records change. Only for
             two fp32 TD3-family networks of one architecture (``c2``, ``random``, the TD3
