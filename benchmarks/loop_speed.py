@@ -30,6 +30,21 @@ Prints five tables, all on one torch thread, in one process:
    batch: no fp32 master weights, no casts) against the same step in fp32. No scheme that keeps
    fp32 weights and losses can gain more than this at this size. Rounds alternate; the ratio is
    the median of the per-round ratios.
+7. the rollout's action choice per env step (``--parts rollout``): SB3's ``model.predict`` (what
+   the rollouts called before issue 45; it walks every module to set eval mode each call)
+   against :func:`c2algos._sb3.predict_actions` (the same actions, bit for bit, with eval mode
+   set once per episode), beside one ``env.step`` of C2HalfCheetah-v0, an AdaptiveBCTD3 actor
+   at ``--net``; the three are timed in alternation over ``--rounds`` rounds and the ratio is
+   the median of the per-round ratios.
+8. replay sampling (``--parts sampling``): a batch of 256 from D_pop of 100k transitions and a
+   D_ind batch mixed 90/10 with it, the NumPy gather the buffers did before issue 45 (five
+   ``torch.as_tensor`` columns per sample, the terminal mask computed per batch) against the
+   device-resident gather (indices to the device, ``index_select`` of precomputed columns),
+   both on the CPU; rounds alternate, the ratio is the median of the per-round ratios.
+9. stacked updates (``--parts stacked``): ``--updates`` shared gradient steps of the
+   population (TD3BC on D_pop) and the individual (AdaptiveBCTD3), ``--net``, batch 256, as
+   ``c2algos.stacked.stacked_train`` against the two ``train()`` calls one after the other (the
+   default); rounds alternate, the ratio is the median of the per-round ratios.
 """
 
 from __future__ import annotations
@@ -79,7 +94,7 @@ _H_P = 1e-4 * np.array(
 )
 
 
-PARTS = ("updates", "search", "surrogate", "quality", "ceiling")
+PARTS = ("updates", "search", "surrogate", "quality", "ceiling", "rollout", "sampling", "stacked")
 
 
 def hartmann6(x: np.ndarray) -> np.ndarray:
@@ -363,7 +378,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
         nargs="+",
         choices=PARTS,
         default=list(PARTS),
-        help="which tables: updates (1), search (2), surrogate (3, 4), quality (5), ceiling (6)",
+        help="which tables: updates (1), search (2), surrogate (3, 4), quality (5), ceiling (6), "
+        "rollout (7), sampling (8), stacked (9)",
     )
     args = parser.parse_args(argv)
     th.set_num_threads(1)
@@ -380,7 +396,79 @@ def main(argv: list[str] | None = None) -> list[dict]:
         rows += quality_table(args)
     if "ceiling" in args.parts:
         rows += ceiling_table(args)
+    if "rollout" in args.parts:
+        rows += rollout_table(args)
+    if "sampling" in args.parts:
+        rows += sampling_table(args)
+    if "stacked" in args.parts:
+        rows += stacked_table(args)
     return rows
+
+
+def rollout_rates(net: list[int], steps: int, rounds: int) -> dict[str, list[float]]:
+    """Microseconds per step of SB3's predict, of predict_actions and of env.step, per round."""
+    from c2algos._sb3 import predict_actions
+
+    env = gym.make("C2HalfCheetah-v0")
+    model = AdaptiveBCTD3("MlpPolicy", env, policy_kwargs={"net_arch": net}, device="cpu")
+    policy = model.policy
+    obs, _ = env.reset(seed=0)
+    states = [obs]
+    for _ in range(steps - 1):
+        obs, *_ = env.step(env.action_space.sample())
+        states.append(obs)
+
+    def sb3(state):
+        action, _ = model.predict(state, deterministic=True)
+        return policy.scale_action(action)
+
+    def lean(state):
+        return policy.scale_action(predict_actions(policy, state, True))
+
+    actions = [np.clip(sb3(s), -1, 1) for s in states]
+    assert all(
+        np.array_equal(a, np.clip(lean(s), -1, 1)) for a, s in zip(actions, states, strict=True)
+    )
+
+    def timed(name: str) -> float:
+        env.reset(seed=0)
+        policy.set_training_mode(False)
+        start = time.perf_counter()
+        if name == "env.step":
+            for action in actions:
+                env.step(action)
+        else:
+            act = sb3 if name == "predict" else lean
+            for state in states:
+                act(state)
+        return (time.perf_counter() - start) / steps * 1e6
+
+    names = ["predict", "predict_actions", "env.step"]
+    times: dict[str, list[float]] = {name: [] for name in names}
+    for round_idx in range(rounds):
+        for name in names[round_idx % 3 :] + names[: round_idx % 3]:
+            times[name].append(timed(name))
+    env.close()
+    return times
+
+
+def rollout_table(args: argparse.Namespace) -> list[dict]:
+    times = rollout_rates(args.net, 1000, args.rounds)
+    ratio = statistics.median(
+        p / q for p, q in zip(times["predict"], times["predict_actions"], strict=True)
+    )
+    medians = {name: statistics.median(values) for name, values in times.items()}
+    print(f"\n7. rollout action choice per step, AdaptiveBCTD3 actor {args.net}, microseconds")
+    for name, value in medians.items():
+        print(f"   {name:<16} {value:8.1f}")
+    print(f"   predict / predict_actions: {ratio:.2f}x")
+    print(
+        "   action choice / env.step: "
+        f"{medians['predict'] / medians['env.step']:.2f} before, "
+        f"{medians['predict_actions'] / medians['env.step']:.2f} after"
+    )
+    return [row(f"rollout action choice us/step, predict_actions vs SB3 predict, net {args.net}",
+                medians["predict_actions"], medians["predict"], ratio)]  # fmt: skip
 
 
 def updates_table(args: argparse.Namespace) -> list[dict]:
@@ -480,6 +568,97 @@ def quality_table(args: argparse.Namespace) -> list[dict]:
     rows.append(row("Hartmann-6 best value, gp-ucb vs BoTorch (mean)", ours, stock,
                     target="ours >= stock"))  # fmt: skip
     return rows
+
+
+def numpy_samples(buffer: GrowingReplayBuffer, batch_inds: np.ndarray) -> tuple[th.Tensor, ...]:
+    """The gather of the buffers before issue 45 (NumPy rows, then one tensor per column)."""
+    terminal = buffer.dones[batch_inds] * (1.0 - buffer.timeouts[batch_inds])
+    columns = (
+        buffer.observations[batch_inds, 0],
+        buffer.actions[batch_inds, 0],
+        buffer.next_observations[batch_inds, 0],
+        terminal,
+        buffer.rewards[batch_inds],
+    )
+    return tuple(buffer.to_torch(column, copy=False) for column in columns)
+
+
+def sampling_table(args: argparse.Namespace) -> list[dict]:
+    from c2algos.codesign.buffers import MixedSampler
+
+    env = gym.make("C2HalfCheetah-v0")
+    rng = np.random.default_rng(0)
+    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+
+    def filled(n: int) -> GrowingReplayBuffer:
+        buffer = GrowingReplayBuffer(n, env.observation_space, env.action_space, "cpu")
+        obs = rng.normal(size=(n, obs_dim))
+        buffer.extend(obs, obs, rng.uniform(-1, 1, (n, act_dim)), rng.normal(size=n),
+                      rng.random(n) < 0.01, np.zeros(n))  # fmt: skip
+        return buffer
+
+    d_pop, d_ind = filled(100_000), filled(20_000)
+    mixed = MixedSampler(d_ind, d_pop, 0.1)
+    batches = 2000
+
+    def timed(lean: bool) -> float:
+        np.random.seed(0)
+        start = time.perf_counter()
+        for _ in range(batches):
+            for buffer, n in ((d_pop, 256), (d_ind, 230), (d_pop, 26)):
+                inds = np.random.randint(0, buffer.size(), size=n)
+                parts = buffer._get_samples(inds) if lean else numpy_samples(buffer, inds)
+            del parts
+        return (time.perf_counter() - start) / batches * 1e6
+
+    np.random.seed(0)
+    mixed.sample(256)  # the sampler itself runs (same rows either way: test_buffers.py)
+    times: dict[bool, list[float]] = {False: [], True: []}
+    for round_idx in range(args.rounds):
+        for lean in (False, True) if round_idx % 2 else (True, False):
+            times[lean].append(timed(lean))
+    env.close()
+    ratio = statistics.median(b / a for a, b in zip(times[True], times[False], strict=True))
+    before, after = statistics.median(times[False]), statistics.median(times[True])
+    print("\n8. replay sampling per gradient-step pair (D_pop 256 + D_ind 230/26), microseconds")
+    print(f"   NumPy gather (before) {before:8.1f}, device gather (after) {after:8.1f}")
+    print(f"   before / after: {ratio:.2f}x")
+    return [row("replay sampling us per step pair, device gather vs NumPy gather (CPU)",
+                after, before, ratio)]  # fmt: skip
+
+
+def stacked_table(args: argparse.Namespace) -> list[dict]:
+    from c2algos.stacked import stacked_train
+
+    env, data = collect("C2HalfCheetah-v0", 3, 2000, 0)
+    kwargs = learner_kwargs(args.net, None)
+    population = TD3BC("MlpPolicy", env, **kwargs)
+    individual = AdaptiveBCTD3("MlpPolicy", env, **kwargs)
+    for model in (population, individual):
+        model.replay_buffer = growing_buffer(env, data)
+        model.set_logger(configure(None, []))
+    models = [population, individual]
+
+    def timed(stacked: bool) -> float:
+        start = time.perf_counter()
+        if stacked:
+            stacked_train(models, args.updates, 256)
+        else:
+            for model in models:
+                model.train(gradient_steps=args.updates, batch_size=256)
+        return args.updates / (time.perf_counter() - start)
+
+    timed(True), timed(False)  # warm-up
+    rates: dict[bool, list[float]] = {False: [], True: []}
+    for round_idx in range(args.rounds):
+        for stacked in (False, True) if round_idx % 2 else (True, False):
+            rates[stacked].append(timed(stacked))
+    env.close()
+    ratio = statistics.median(s / o for s, o in zip(rates[True], rates[False], strict=True))
+    stacked, alone = statistics.median(rates[True]), statistics.median(rates[False])
+    print(f"\n9. stacked updates (TD3BC + AdaptiveBCTD3), net {args.net}, batch 256, step pairs/s")
+    print(f"   one by one {alone:8.1f}, stacked {stacked:8.1f}: {ratio:.2f}x")
+    return [row(f"step pairs/s stacked vs one by one, net {args.net}", stacked, alone, ratio)]
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ from stable_baselines3 import SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.logger import Logger, configure
 
+from c2algos._sb3 import predict_actions
 from c2algos.codesign.buffers import (
     TRANSITION_KEYS,
     GrowingReplayBuffer,
@@ -32,6 +33,7 @@ from c2algos.codesign.buffers import (
 from c2algos.codesign.config import RunConfig
 from c2algos.codesign.methods import LEARNERS, MethodSpec
 from c2algos.codesign.surrogate import QSurrogate
+from c2algos.stacked import stacked_train, stacking_problem
 from c2algos.weights import copy_weights
 
 Chunk = dict[str, np.ndarray]
@@ -56,6 +58,7 @@ def rollout(
     model: BaseAlgorithm,
     seed: int,
     noise: tuple[np.random.Generator, float] | None = None,
+    timing: dict[str, float] | None = None,
 ) -> Chunk:
     """One episode of ``model`` on ``env`` from ``reset(seed=seed)``; returns its transitions.
 
@@ -67,21 +70,36 @@ def rollout(
     reports in ``info`` (the finite numbers under keys ``reward_*``: Gymnasium's
     ``reward_forward``, ``reward_ctrl``, ``reward_survive``, ...) into ``chunk["reward_terms"]``
     (a dict, not an array: training episodes, whose transitions are stored, have none).
+
+    The policy acts through :func:`c2algos._sb3.predict_actions` (SB3's ``predict`` without its
+    per-step eval-mode walk; the policy is put in eval mode once per episode), so the actions
+    are those of ``model.predict``, bit for bit. With ``timing``, the seconds spent choosing
+    actions (the actor's forward pass, scaling, noise) and stepping the env (``env.step``:
+    physics, reward, observation) are added to its ``"inference_s"`` and ``"physics_s"``.
     """
     policy = model.policy
     stochastic = noise is not None and isinstance(model, SAC)
+    deterministic = not stochastic
+    policy.set_training_mode(False)
+    clock = time.perf_counter
+    inference_s = physics_s = 0.0
     obs, _ = env.reset(seed=seed)
     rows: dict[str, list] = defaultdict(list)
     ret, length = 0.0, 0
     terms: dict[str, float] = defaultdict(float)
     while True:
-        action, _ = model.predict(obs, deterministic=not stochastic)
+        start = clock()
+        action = predict_actions(policy, obs, deterministic)
         scaled = policy.scale_action(action)
         if noise is not None and not stochastic:
             rng, std = noise
             scaled = scaled + rng.normal(0.0, std, scaled.shape)
         scaled = np.clip(scaled, -1.0, 1.0)
-        next_obs, reward, terminated, truncated, info = env.step(policy.unscale_action(scaled))
+        env_action = policy.unscale_action(scaled)
+        stepped = clock()
+        next_obs, reward, terminated, truncated, info = env.step(env_action)
+        physics_s += clock() - stepped
+        inference_s += stepped - start
         ret += float(reward)
         length += 1
         if noise is None and "physics_error" not in info:
@@ -103,6 +121,9 @@ def rollout(
     chunk["episode_length"] = np.int64(length)
     if noise is None:
         chunk["reward_terms"] = dict(terms)  # type: ignore[assignment]
+    if timing is not None:
+        timing["inference_s"] = timing.get("inference_s", 0.0) + inference_s
+        timing["physics_s"] = timing.get("physics_s", 0.0) + physics_s
     return chunk
 
 
@@ -115,6 +136,14 @@ class ConcurrentTrainer:
         config: the run's hyperparameters.
         device: torch device for both networks.
         log_dir: where the SB3 loggers write (``None``: no files).
+        stacked_updates: run the gradient steps the two networks share in an episode
+            (``min(pop_updates_per_episode, ind_updates_per_episode)``) as one batched
+            computation (:func:`c2algos.stacked.stacked_train`), then the rest of the one with more
+            alone. Off by default: the same algorithm, but not the same bits or draw order as
+            the population's steps followed by the individual's, so records change. Only for
+            two fp32 TD3-family networks of one architecture (``c2``, ``random``, the TD3
+            baselines); other pairs (SAC, BCQ) keep the one-by-one updates. The stacked steps'
+            time is split evenly between ``population_updates`` and ``individual_updates``.
     """
 
     def __init__(
@@ -124,8 +153,10 @@ class ConcurrentTrainer:
         config: RunConfig,
         device: str = "cpu",
         log_dir: Path | None = None,
+        stacked_updates: bool = False,
     ) -> None:
         self.env, self.method, self.config, self.device = env, method, config, device
+        self.stacked_updates = stacked_updates
         # One log for every individual of the run: a fresh individual per design (no copy)
         # continues it instead of reopening, and so truncating, its progress.csv.
         self.individual_logger = make_logger(log_dir and log_dir / "individual")
@@ -134,7 +165,7 @@ class ConcurrentTrainer:
         self.d_pop = GrowingReplayBuffer(
             config.pop_buffer_size, env.observation_space, env.action_space, device
         )
-        self.d_init = StateBuffer(config.init_buffer_size, obs_dim)
+        self.d_init = StateBuffer(config.init_buffer_size, obs_dim, device)
         if method.population is None:  # single network: it trains on D_pop
             self.population = None
             self.d_ind = self.d_pop
@@ -198,7 +229,7 @@ class ConcurrentTrainer:
         Gaussian noise (SAC: its own sampling) when ``explore``; returns its transitions."""
         start = time.perf_counter()
         noise = (self.rng, self.config.exploration_noise) if explore else None
-        chunk = rollout(self.env, model or self.individual, seed, noise=noise)
+        chunk = rollout(self.env, model or self.individual, seed, noise=noise, timing=self.timing)
         self.timing["env_s"] += time.perf_counter() - start
         return chunk
 
@@ -222,9 +253,18 @@ class ConcurrentTrainer:
             self.individual.on_episode_end(episode_return)
         self.individual.logger.record("rollout/episode_return", episode_return)
         cfg = self.config
+        pop_steps, ind_steps = cfg.pop_updates_per_episode, cfg.ind_updates_per_episode
+        if self._can_stack():
+            shared = min(pop_steps, ind_steps)
+            start = time.perf_counter()
+            stacked_train([self.population, self.individual], shared, cfg.batch_size)
+            half = (time.perf_counter() - start) / 2
+            self.timing["pop_update_s"] += half
+            self.timing["ind_update_s"] += half
+            pop_steps, ind_steps = pop_steps - shared, ind_steps - shared
         for model, buffer, steps, clock in (
-            (self.population, self.d_pop, cfg.pop_updates_per_episode, "pop_update_s"),
-            (self.individual, self.d_ind, cfg.ind_updates_per_episode, "ind_update_s"),
+            (self.population, self.d_pop, pop_steps, "pop_update_s"),
+            (self.individual, self.d_ind, ind_steps, "ind_update_s"),
         ):
             if model is None:
                 continue
@@ -234,6 +274,18 @@ class ConcurrentTrainer:
                 self.timing[clock] += time.perf_counter() - start
             # One row per episode in each SB3 log (progress.csv), indexed by gradient steps.
             model.logger.dump(step=model.n_updates)
+
+    def _can_stack(self) -> bool:
+        """Whether this episode's shared gradient steps run stacked (``stacked_updates``)."""
+        cfg = self.config
+        return (
+            self.stacked_updates
+            and self.population is not None
+            and min(cfg.pop_updates_per_episode, cfg.ind_updates_per_episode) > 0
+            and self.d_pop.size() >= cfg.batch_size
+            and self.d_ind.size() >= cfg.batch_size
+            and stacking_problem([self.population, self.individual]) is None
+        )
 
     def train_episode(self, seed: int, collector: str = "individual", update: bool = True) -> Chunk:
         """Collect one episode with ``collector``'s policy, store it, and (``update``) learn."""
@@ -256,7 +308,9 @@ class ConcurrentTrainer:
 
     def surrogate(self, n_states: int, rng: np.random.Generator) -> QSurrogate:
         """The Q-surrogate on ``n_states`` initial states drawn from D_init."""
-        return QSurrogate(self.surrogate_model, self.d_init.sample(n_states, rng), self.morph_slice)
+        return QSurrogate(
+            self.surrogate_model, self.d_init.sample_tensor(n_states, rng), self.morph_slice
+        )
 
     # ------------------------------------------------------------------ checkpointing
     def state_dict(self) -> dict[str, Any]:
