@@ -18,6 +18,7 @@ from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
 from torch.nn import functional as F
 
+import c2algos._sb3 as _sb3
 from c2algos.precision import LinearReLU, mean_of
 from c2algos.td3 import TD3, ActorLoss
 from c2algos.td3bc import BCRegularisedTD3, td3bc_actor_loss
@@ -110,7 +111,7 @@ def stacked_train(models: list[TD3], gradient_steps: int, batch_size: int) -> No
     first = models[0]
     for model in models:
         model.policy.set_training_mode(True)
-        model._update_learning_rate([model.actor.optimizer, model.critic.optimizer])
+        _sb3.update_learning_rate(model, [model.actor.optimizer, model.critic.optimizer])
 
     def per_model(values: list[float]) -> th.Tensor:
         return th.tensor(values, dtype=th.float32, device=first.device).view(k, 1, 1)
@@ -127,7 +128,9 @@ def stacked_train(models: list[TD3], gradient_steps: int, batch_size: int) -> No
     for _ in range(gradient_steps):
         for model in models:
             model.n_updates += 1
-        batches = [m.replay_buffer.sample(batch_size, env=m._vec_normalize_env) for m in models]
+        batches = [
+            m.replay_buffer.sample(batch_size, env=_sb3.vec_normalize_env(m)) for m in models
+        ]
         obs, actions, next_obs, dones, rewards = (
             th.stack([getattr(b, name) for b in batches])
             for name in ("observations", "actions", "next_observations", "dones", "rewards")

@@ -62,6 +62,8 @@ def mujoco_hooks(cls: Env) -> Env:
     ``_extend_observation(obs)``       ``_get_obs()`` (the robot's ``step`` and
                                        ``reset_model``): the observation of the class's
                                        base, extended
+    ``_whole_observation()``           ``_get_obs()``: the whole observation, built without
+                                       the base's (a faster path of the same values)
     =================================  ==================================================
 
     The hooks are set on the class itself, so its bases and MRO stay as they are.
@@ -85,7 +87,20 @@ def mujoco_hooks(cls: Env) -> Env:
             return self._extend_observation(super(cls, self)._get_obs())
 
         cls._get_obs = _get_obs  # type: ignore[attr-defined]
+    if "_whole_observation" in own:
+
+        def _get_obs(self: Any) -> Any:
+            return self._whole_observation()
+
+        cls._get_obs = _get_obs  # type: ignore[attr-defined]
     return cls
+
+
+def v5_excludes_root_position(env: Any) -> bool:
+    """Whether a v5 robot leaves its root's x (and y) position out of the observation
+    (``exclude_current_positions_from_observation``, kept as
+    ``_exclude_current_positions_from_observation``)."""
+    return env._exclude_current_positions_from_observation
 
 
 def v5_healthy_z_range(env: Any) -> tuple[float, float] | None:

@@ -6,6 +6,7 @@ import numpy as np
 from gymnasium.envs.mujoco.half_cheetah_v5 import HalfCheetahEnv
 from numpy.typing import NDArray
 
+from c2envs._gymnasium import mujoco_hooks, v5_excludes_root_position
 from c2envs.morph_spec import MorphSpec
 from c2envs.mujoco_base import MujocoMorphologyMixin
 
@@ -22,6 +23,7 @@ SPEC = MorphSpec.from_dict(
 )
 
 
+@mujoco_hooks
 class C2HalfCheetahEnv(MujocoMorphologyMixin, HalfCheetahEnv):
     r"""
     ## Description
@@ -155,10 +157,10 @@ class C2HalfCheetahEnv(MujocoMorphologyMixin, HalfCheetahEnv):
 
     morph_spec = SPEC
 
-    def _get_obs(self) -> NDArray[np.float64]:
+    def _whole_observation(self) -> NDArray[np.float64]:
         # HalfCheetah-v5's observation (qpos without rootx, qvel) and the design, in one
         # concatenation instead of two (the same values: a step costs less).
         qpos = self.data.qpos
-        if self._exclude_current_positions_from_observation:
+        if v5_excludes_root_position(self):
             qpos = qpos[1:]
         return np.concatenate((qpos, self.data.qvel, self._morph))
