@@ -8,6 +8,7 @@ continues).
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import re
 import shlex
@@ -102,11 +103,16 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, default=0)
     run.add_argument(
         "--out",
-        type=Path,
         default=None,
-        help="run directory (default: a new runs/ENV-METHOD-seedS-N, N counting up)",
+        help="run directory: a new or empty folder (default: a new runs/ENV-METHOD-seedS-N, "
+        "N counting up)",
     )
     run.add_argument("--resume", action="store_true", help="continue the run in --out")
+    run.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the run in --out (its files only; a folder holding other files is refused)",
+    )
     run.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:N")
     run.add_argument(
         "--override",
@@ -213,7 +219,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 raise ValueError("--resume needs --out: the run directory to continue")
             args.out = new_run_dir(args.env, args.method, args.seed)
             print(f"c2: run directory {args.out}", file=sys.stderr)
-        run = CoDesignRun(settings, args.out, resume=args.resume, progress=not args.no_progress)
+        elif not str(args.out).strip():
+            raise ValueError(
+                f"--out {str(args.out)!r} is empty (an unset variable?): name the run directory"
+            )
+        args.out = Path(args.out)
+        run = CoDesignRun(
+            settings,
+            args.out,
+            resume=args.resume,
+            progress=not args.no_progress,
+            overwrite=args.overwrite,
+        )
         summary = run.run()
     except RunLockedError as err:
         print(f"c2: error: {err}", file=sys.stderr)
@@ -225,9 +242,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"c2: error: {err}", file=sys.stderr)
         return EXIT_INPUT
     except OSError as err:
-        print(
-            f"c2: error: {err.strerror or err}: {err.filename or ''}".rstrip(": "), file=sys.stderr
-        )
+        message = f"c2: error: {err.strerror or err}: {err.filename or ''}".rstrip(": ")
+        if err.errno in (errno.ENOSPC, errno.EDQUOT) and args.out is not None:
+            from c2bench.rundir import RunDirectory
+
+            again = _resume_command(args) if RunDirectory(args.out).exists() else "the same command"
+            message += f"; free some space, then run {again}"
+        print(message, file=sys.stderr)
         return EXIT_INPUT
     best = summary["best"]
     print(f"\nbest design (iteration {best['iteration']}, eval return {best['eval_return']:.2f}):")

@@ -26,7 +26,7 @@ from c2algos.codesign.trainer import Chunk
 from c2bench.history import add_design, rebuild_history
 from c2bench.run_plots import plot_beta, plot_designs
 from c2bench.run_settings import RunSettings
-from c2bench.rundir import RunDataError, RunDirectory
+from c2bench.rundir import RunDataError, RunDirectory, is_run_folder
 
 
 class Interrupted(Exception):
@@ -42,11 +42,16 @@ class CoDesignRun:
         out_dir: the run directory.
         resume: continue the run already in ``out_dir``.
         progress: show a progress bar.
+        overwrite: a fresh start may replace the run already in ``out_dir`` (its files only;
+            refused where the folder holds anything else).
 
     Raises:
-        ValueError: invalid config, env, designs or device (nothing is written), or
-            ``out_dir`` holds another run's config.
-        FileExistsError: ``out_dir`` holds a run and ``resume`` is false.
+        ValueError: invalid config, env, designs or device (nothing is written),
+            ``out_dir`` is an empty string, holds another run's config, or lies inside
+            another run's folder.
+        FileExistsError: a fresh start (``resume`` false) into a folder that holds a run
+            (without ``overwrite``) or anything a run does not write: a fresh run starts only
+            in a new or empty folder, or one holding only a run's own files.
         FileNotFoundError: ``resume`` without a run in ``out_dir``.
         RunLockedError: another process runs ``out_dir``.
         RunDataError: the directory is damaged beyond what a checkpoint can restore, its
@@ -60,10 +65,16 @@ class CoDesignRun:
         out_dir: Path | str,
         resume: bool = False,
         progress: bool = True,
+        overwrite: bool = False,
     ) -> None:
         self.settings = RunSettings.of(config)
         config = self.settings.config
+        if isinstance(out_dir, str) and not out_dir.strip():
+            raise ValueError(
+                f"out_dir = {out_dir!r} is empty (an unset variable?): name the run directory"
+            )
         self.dir = RunDirectory(out_dir)
+        self._overwrite = overwrite and not resume
         self._check_presence(resume)
         env = check_config(config)  # before anything is written; the loop takes this env
         self._stack = ExitStack()
@@ -89,12 +100,40 @@ class CoDesignRun:
             raise
 
     def _check_presence(self, resume: bool) -> None:
+        root = self.dir.root
+        if root.exists() and not root.is_dir():
+            raise FileExistsError(f"{root} is a file, not a folder: choose another --out")
         if resume and not self.dir.exists():
-            raise FileNotFoundError(f"{self.dir.root} holds no run to resume (no config.json)")
-        if not resume and self.dir.exists():
+            hint = ""
+            if root.is_dir() and not self.dir.foreign_entries():
+                hint = (
+                    "; it holds only what a start stopped before writing config.json left "
+                    "behind: start the run there again without --resume"
+                )
+            raise FileNotFoundError(f"{root} holds no run to resume (no config.json){hint}")
+        if resume:
+            return
+        outer = next((p for p in root.resolve().parents if is_run_folder(p)), None)
+        if outer is not None:
+            raise ValueError(
+                f"{root} is inside the run folder {outer}: a run folder holds one run (and "
+                "c2 bench report reads it as one): choose an --out outside it"
+            )
+        if self.dir.exists() and not self._overwrite:
             raise FileExistsError(
-                f"{self.dir.root} already holds a run; pass --resume to continue it "
-                "or choose another --out"
+                f"{root} already holds a run; pass --resume to continue it, --overwrite to "
+                "replace it, or choose another --out"
+            )
+        foreign = self.dir.foreign_entries()
+        if foreign:
+            names = [f"{p}/" if (root / p).is_dir() else str(p) for p in foreign]
+            runs = [str(p) for p in foreign if is_run_folder(root / p)]
+            shown = ", ".join(names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+            what = f" (the run folders {', '.join(runs)})" if runs else ""
+            raise FileExistsError(
+                f"{root} holds files that are not a run's ({shown}){what}; a run starts only "
+                "in a new or empty folder, and never deletes what it did not write: choose "
+                "another --out"
             )
 
     def _remove_if_refused(self) -> None:
@@ -110,6 +149,8 @@ class CoDesignRun:
         self.dir.check_contained()
         # Every check reads only; the directory changes after the last one passed.
         loaded = self._verified_checkpoint() if resume else None
+        if not resume and self._overwrite and self.dir.exists():
+            self.dir.remove_run()  # checked above: the folder holds the run's files only
         if loaded is None:  # nothing to resume from: forget any partial results first
             # A fresh run never continues a checkpoint: one left in a directory without a
             # config.json (deleted, or written by a dying process) belongs to an unknown run.
@@ -340,9 +381,10 @@ def run_codesign(
     out_dir: Path | str,
     resume: bool = False,
     progress: bool = True,
+    overwrite: bool = False,
 ) -> dict[str, Any]:
     """Run a co-design experiment to completion in ``out_dir``; see :class:`CoDesignRun`."""
-    return CoDesignRun(config, out_dir, resume=resume, progress=progress).run()
+    return CoDesignRun(config, out_dir, resume=resume, progress=progress, overwrite=overwrite).run()
 
 
 __all__ = ["CoDesignRun", "Interrupted", "RunDataError", "run_codesign"]

@@ -61,7 +61,6 @@ import json
 import math
 import os
 import re
-import shutil
 import tempfile
 import uuid
 from collections.abc import Callable, Iterator
@@ -80,6 +79,26 @@ IDENTITY_KEYS = ("env_id", "method", "seed", "config_sha256", "run_id")
 _NAMED_KEYS, LAUNCH_KEYS = ("env_id", "method", "seed"), ("device",)
 BENCH_LOG = "bench.log"  # written by the sweep runner, beside the run's own files
 _CHUNK_NAME = re.compile(r"it(\d{4})_ep(\d{5})\.npz")
+# What a run writes, by folder: nothing else in a run directory is ever deleted, and a fresh
+# run starts only in a folder that holds nothing else (see RunDirectory.foreign_entries).
+RUN_FILES = (
+    "config.json",
+    "identity.json",
+    "designs.jsonl",
+    "episodes.csv",
+    "optuna.journal",
+    "best_individual.zip",
+    "probe.jsonl",
+    "summary.json",
+    BENCH_LOG,
+    ".lock",
+)
+RUN_FOLDERS = ("checkpoints", "policies", "logs")
+_RUN_FILE_PATTERN = re.compile(r"best_design\.[A-Za-z0-9]+|[A-Za-z0-9_.-]+\.png")
+_CHECKPOINT_FILES = ("state.pt", "state.pt.sha256", "state.prev.pt", "state.prev.pt.sha256")
+_POLICY_NAME = re.compile(r"iteration-\d{3,}\.zip")
+_SESSION_NAME = re.compile(r"session-\d+")
+_TEMP_RANDOM = re.compile(r"[A-Za-z0-9_]+")  # tempfile.mkstemp's random part
 
 
 class RunDataError(ValueError):
@@ -97,12 +116,24 @@ def _umask() -> int:
     return mask
 
 
+@contextmanager
+def naming(path: Path | str) -> Iterator[None]:
+    """An ``OSError`` without a file name (a write or fsync on a full disk) re-raised naming
+    ``path``, so that the one-line error says which file could not be written."""
+    try:
+        yield
+    except OSError as err:
+        if err.filename is not None or err.errno is None:
+            raise
+        raise OSError(err.errno, err.strerror or str(err), str(path)) from err
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` through a temp file + rename (normal permissions: 0666 minus umask)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "wb") as f:
+        with naming(path), os.fdopen(fd, "wb") as f:
             os.fchmod(f.fileno(), 0o666 & ~_umask())
             f.write(data)
             f.flush()
@@ -119,6 +150,38 @@ def atomic_write_text(path: Path, text: str) -> None:
 
 def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
+
+
+def temp_of(name: str) -> tuple[str, ...]:
+    """The file names whose temp file (``atomic_write_bytes``'s ``.NAME.XXXXXXXX.tmp``, a
+    policy's ``.NAME.tmp``) ``name`` may be; ``()`` for a name that is no temp file."""
+    if not (name.startswith(".") and name.endswith(".tmp")) or len(name) < 6:
+        return ()
+    inner = name[1:-4]
+    stem, _, random_part = inner.rpartition(".")
+    return (inner, stem) if stem and _TEMP_RANDOM.fullmatch(random_part) else (inner,)
+
+
+def _owned(name: str, is_dir: bool, files: Callable[[str], bool], folders: tuple[str, ...]) -> bool:
+    if is_dir:
+        return name in folders
+    return files(name) or any(files(n) for n in temp_of(name))
+
+
+def is_run_folder(path: Path | str) -> bool:
+    """Whether ``path`` holds a run of ours: an ``identity.json``, or a ``config.json`` that is
+    a JSON object naming an ``env_id`` and a ``method`` (read only when under 1 MB)."""
+    path = Path(path)
+    if (path / "identity.json").is_file():
+        return True
+    config = path / "config.json"
+    try:
+        if not config.is_file() or config.stat().st_size > 2**20:
+            return False
+        value = json.loads(config.read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    return isinstance(value, dict) and "env_id" in value and "method" in value
 
 
 def _settings(config: dict[str, Any]) -> dict[str, Any]:
@@ -281,9 +344,39 @@ class RunDirectory:
             path.unlink(missing_ok=True)  # while still held: no other process uses it yet
             os.close(fd)  # releases the lock
 
+    def _own_entries(self) -> Iterator[tuple[Path, bool]]:
+        """``(path, ours)`` of every entry of the run directory and of the run's own folders
+        (``logs/``' sessions are not entered: SB3 writes them, and they are never deleted)."""
+        top = lambda n: n in RUN_FILES or _RUN_FILE_PATTERN.fullmatch(n) is not None  # noqa: E731
+        layout: list[tuple[Path, Callable[[str], bool], tuple[str, ...]]] = [
+            (self.root, top, RUN_FOLDERS),
+            (self.root / "checkpoints", _CHECKPOINT_FILES.__contains__, ("episodes",)),
+            (self.chunks, lambda n: _CHUNK_NAME.fullmatch(n) is not None, ()),
+            (self.policies, lambda n: _POLICY_NAME.fullmatch(n) is not None, ()),
+            (self.logs, lambda n: False, ()),
+        ]
+        for folder, files, folders in layout:
+            if folder != self.root and (folder.is_symlink() or not folder.is_dir()):
+                continue
+            if folder == self.logs:
+                folders = tuple(
+                    e.name for e in os.scandir(folder) if _SESSION_NAME.fullmatch(e.name)
+                )
+            for entry in sorted(os.scandir(folder), key=lambda e: e.name):
+                is_dir = entry.is_dir(follow_symlinks=False)
+                yield Path(entry.path), _owned(entry.name, is_dir, files, folders)
+
+    def foreign_entries(self) -> list[Path]:
+        """The files and folders here that no run writes (the user's), relative to the run
+        directory; ``[]`` for a folder that does not exist."""
+        if not self.root.is_dir():
+            return []
+        return [p.relative_to(self.root) for p, ours in self._own_entries() if not ours]
+
     def remove_stray_temps(self) -> list[Path]:
-        """Delete temp files left by a kill between a temp write and its rename."""
-        stray = [p for p in self.root.rglob(".*.tmp") if p.is_file()]
+        """Delete the temp files of the run's own files left by a kill between a temp write
+        and its rename (nothing else: another temp file here is not the run's)."""
+        stray = [p for p, ours in self._own_entries() if ours and temp_of(p.name) and p.is_file()]
         for path in stray:
             self._inside(path).unlink()
         return stray
@@ -407,7 +500,7 @@ class RunDirectory:
 
     # ------------------------------------------------------------------ tables
     def _append_line(self, path: Path, line: str) -> None:
-        with self._inside(path).open("a", newline="") as f:
+        with naming(path), self._inside(path).open("a", newline="") as f:
             f.write(line + "\n")
             f.flush()
             os.fsync(f.fileno())
@@ -478,7 +571,7 @@ class RunDirectory:
 
     def append_episode(self, row: dict[str, Any]) -> None:
         new = not self._inside(self.episodes).exists()
-        with self.episodes.open("a", newline="") as f:
+        with naming(self.episodes), self.episodes.open("a", newline="") as f:
             writer = csv.writer(f, lineterminator="\n")
             if new:
                 writer.writerow(EPISODE_COLUMNS)
@@ -533,7 +626,8 @@ class RunDirectory:
         policy = self.policy_path(iteration)
         policy.parent.mkdir(exist_ok=True)
         tmp = policy.with_name(f".{policy.name}.tmp")
-        save(tmp)
+        with naming(policy):
+            save(tmp)
         tmp.replace(policy)
         if best:
             atomic_write_bytes(self._inside(self.best_policy), policy.read_bytes())
@@ -557,7 +651,7 @@ class RunDirectory:
     def remove_stale_chunks(self, manifest: dict[str, str]) -> None:
         """Delete the chunks a checkpoint does not cover (written after it)."""
         for path in self._inside(self.chunks).glob("it*_ep*.npz"):
-            if path.name not in manifest:
+            if _CHUNK_NAME.fullmatch(path.name) and path.name not in manifest:
                 self._inside(path).unlink()
 
     def _chunk_bytes(self, name: str, digest: str) -> bytes:
@@ -694,7 +788,8 @@ class RunDirectory:
         self.remove_stale_chunks(coverage["chunks"])
 
     def start_over(self) -> None:
-        """Forget every result of a run that has no checkpoint yet (its config stays)."""
+        """Forget every result of a run that has no checkpoint yet (its config stays): delete
+        the run's own files, never another file (see :meth:`foreign_entries`)."""
         self.remove_stray_temps()
         for path in (
             self.designs,
@@ -705,9 +800,31 @@ class RunDirectory:
             self.summary,
         ):
             self._inside(path).unlink(missing_ok=True)
-        for folder in (self.root / "checkpoints", self.policies):
-            if self._inside(folder).exists():
-                shutil.rmtree(folder)
+        self._remove_own_folders()
+
+    def remove_run(self) -> None:
+        """Delete every file a run wrote here but ``bench.log``, ``logs/`` and the held
+        ``.lock`` (``c2 run --overwrite``); the user's files stay."""
+        self.start_over()
+        for path, ours in list(self._own_entries()):
+            kept = path.name in (BENCH_LOG, ".lock") or _is_folder(path)
+            if ours and path.parent == self.root and not kept:
+                self._inside(path).unlink()
+        self._identity = None
+
+    def _remove_own_folders(self) -> None:
+        """Delete the checkpoints, chunks and policies (their own files only), then the folders
+        left empty."""
+        for path, ours in list(self._own_entries()):
+            if ours and path.parent not in (self.root, self.logs) and not _is_folder(path):
+                self._inside(path).unlink()
+        for folder in (self.chunks, self.root / "checkpoints", self.policies):
+            if folder.is_dir() and not folder.is_symlink() and not any(folder.iterdir()):
+                self._inside(folder).rmdir()
+
+
+def _is_folder(path: Path) -> bool:
+    return path.is_dir() and not path.is_symlink()
 
 
 def _short(value: Any) -> str:

@@ -328,3 +328,116 @@ def test_read_designs_names_the_damaged_line(tmp_path):
     rundir.append_design({"iteration": 2, "morph": {}, "source": "initial", "eval_return": 1.0})
     with pytest.raises(RunDataError, match=r"designs.jsonl:2: iteration 2, expected 1"):
         rundir.read_designs()
+
+
+# ----------------------------------------------------------------------------- issue 49
+def _user_folder(root):
+    """A folder of the user's, with names a run also writes and temp files of its own."""
+    root.mkdir()
+    (root / "notes.txt").write_text("mine")
+    (root / "designs.jsonl").write_text("my own table\n")
+    (root / "checkpoints").mkdir()
+    (root / "checkpoints" / "mine.bin").write_bytes(b"\x00")
+    (root / "data").mkdir()
+    (root / "data" / ".draft.abc123.tmp").write_text("an editor's temp file")
+    return rundir_module.tree_snapshot(root)
+
+
+def test_a_fresh_run_never_writes_into_a_folder_of_the_users(tmp_path, capsys):
+    out = tmp_path / "mine"
+    before = _user_folder(out)
+    assert c2_main(cli_args(out)) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "holds files that are not a run's" in err
+    assert "notes.txt" in err and "choose another --out" in err
+    assert rundir_module.tree_snapshot(out) == before
+    assert c2_main(cli_args(out, "--overwrite")) == 2  # not a run: nothing to replace
+    assert rundir_module.tree_snapshot(out) == before
+
+
+def test_an_empty_out_is_refused_with_one_line(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "notes.txt").write_text("mine")
+    assert c2_main(cli_args("")) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "c2: error: --out '' is empty (an unset variable?): name the run directory"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+    with pytest.raises(ValueError, match="out_dir = '' is empty"):
+        CoDesignRun(config(), "", progress=False)
+
+
+def test_cleanup_deletes_only_the_runs_own_files(tmp_path):
+    rundir = RunDirectory(tmp_path)
+    ours = [tmp_path / ".designs.jsonl.k2j4_x9a.tmp", tmp_path / "checkpoints" / ".state.pt.tmp"]
+    theirs = [tmp_path / "sub" / ".designs.jsonl.k2j4_x9a.tmp", tmp_path / ".notes.md.tmp"]
+    theirs += [tmp_path / "checkpoints" / "mine.txt", tmp_path / "policies" / "readme.txt"]
+    for path in ours + theirs:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("x")
+    (tmp_path / "policies" / "iteration-000.zip").write_text("ours")
+    assert sorted(rundir.remove_stray_temps()) == sorted(ours)
+    rundir.start_over()
+    assert all(p.exists() for p in theirs)
+    assert not (tmp_path / "policies" / "iteration-000.zip").exists()
+    assert [str(p) for p in rundir.foreign_entries()] == [
+        ".notes.md.tmp", "sub", "checkpoints/mine.txt", "policies/readme.txt",
+    ]  # fmt: skip
+
+
+def test_overwrite_replaces_only_a_run_of_ours(tmp_path, capsys, reference):
+    out = tmp_path / "run"
+    assert c2_main(cli_args(out, seed=2)) == 0
+    assert c2_main(cli_args(out)) == 2
+    assert (
+        "already holds a run; pass --resume to continue it, --overwrite" in capsys.readouterr().err
+    )
+    (out / "notes.txt").write_text("mine")
+    before = rundir_module.tree_snapshot(out)
+    assert c2_main(cli_args(out, "--overwrite")) == 2
+    assert "notes.txt" in capsys.readouterr().err
+    assert rundir_module.tree_snapshot(out) == before
+    (out / "notes.txt").unlink()
+    old_id = RunDirectory(out).identity()["run_id"]
+    assert c2_main(cli_args(out, "--overwrite")) == 0
+    same_results(out, reference)
+    assert RunDirectory(out).identity()["run_id"] != old_id
+
+
+def test_a_start_killed_before_its_config_can_be_started_again(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "run"
+
+    def killed(self, *args, **kwargs):
+        raise SystemExit("killed")
+
+    monkeypatch.setattr(RunDirectory, "create", killed)
+    with pytest.raises(SystemExit):
+        run_codesign(config(), out, progress=False)
+    monkeypatch.undo()
+    (out / ".lock").write_text("99999999\n")  # what a kill -9 leaves
+    assert not (out / "config.json").exists()
+    assert c2_main(cli_args(out, "--resume")) == 2
+    err = capsys.readouterr().err.strip()
+    assert "start the run there again without --resume" in err and len(err.splitlines()) == 1
+    assert c2_main(cli_args(out)) == 0
+    assert not (out / ".lock").exists()
+
+
+def test_a_full_disk_names_the_file_and_how_to_resume(tmp_path, monkeypatch, capsys, reference):
+    out = tmp_path / "run"
+    calls = {"n": 0}
+    fsync = os.fsync
+
+    def full(fd):
+        calls["n"] += 1
+        if calls["n"] == 12:
+            raise OSError(28, "No space left on device")
+        fsync(fd)
+
+    monkeypatch.setattr(rundir_module.os, "fsync", full)
+    assert c2_main(cli_args(out)) == 2
+    monkeypatch.undo()
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"c2: error: No space left on device: {out}/"), err
+    assert "; free some space, then run c2 run " in err and err.endswith(" --resume")
+    assert c2_main(cli_args(out, "--resume")) == 0
+    same_results(out, reference)
