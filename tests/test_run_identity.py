@@ -347,3 +347,33 @@ def test_c2_run_without_out_can_be_run_twice(tmp_path):
         assert f"run directory {folder}" in done.stderr
         assert RunDirectory(tmp_path / folder).is_complete()
     assert c2_main([*command[1 : command.index("--no-progress")], "--resume"]) == 2
+
+
+# ----------------------------------------------------------------------------- issue 49.12
+def test_an_out_inside_or_around_another_run_is_refused(finished, tmp_path, capsys):
+    out = copy_run(finished, "hc1", tmp_path)
+    before = tree_snapshot(tmp_path)
+    assert c2_main(args(out / "logs" / "nested")) == 2
+    err = capsys.readouterr().err.strip()
+    assert f"is inside the run folder {out.resolve()}" in err and len(err.splitlines()) == 1
+    assert c2_main(args(tmp_path)) == 2  # around: the folder holds the run folder run/
+    err = capsys.readouterr().err.strip()
+    assert "(the run folders run)" in err and len(err.splitlines()) == 1
+    assert tree_snapshot(tmp_path) == before
+
+
+def test_the_report_reads_nested_runs_and_names_folders_without_a_config(finished, tmp_path):
+    from c2bench.leaderboard.reading import read_runs
+
+    root = tmp_path / "sweep"
+    shutil.copytree(finished / "hc2", root)  # a run made at the root, as `c2 run --out ROOT` did
+    shutil.copytree(finished / "hc1", root / "C2HalfCheetah-v0" / "c2" / "seed1")
+    shutil.copytree(finished / "ant1", root / "killed")
+    (root / "killed" / "config.json").unlink()  # killed before it wrote its config
+    runs, problems = read_runs(root)
+    assert sorted(str(r.run_dir.relative_to(root)) for r in runs) == [
+        ".", "C2HalfCheetah-v0/c2/seed1",
+    ]  # fmt: skip
+    assert [(p.kind, p.path.relative_to(root).as_posix()) for p in problems] == [
+        ("bad-config", "killed/config.json")
+    ]

@@ -135,23 +135,32 @@ class RunRecord:
 
 
 def find_run_dirs(root: Path) -> list[Path]:
-    """Folders under ``root`` holding a run's config, design table or summary (not nested)."""
+    """Every folder under ``root``, at any depth, holding a run's config, identity, design
+    table, summary or checkpoint: a run folder inside another one's (made before ``c2 run``
+    refused it) is read too, never hidden by the outer one, and a folder without a
+    ``config.json`` is then a ``bad-config`` problem, not silently skipped."""
     found = []
     for folder, subfolders, _ in os.walk(root):
         directory = RunDirectory(folder)
-        if any(p.exists() for p in (directory.config, directory.designs, directory.summary)):
+        subfolders.sort()
+        marks = (
+            directory.config,
+            directory.identity_file,
+            directory.designs,
+            directory.summary,
+            directory.checkpoint,
+        )
+        if any(p.exists() for p in marks):
             found.append(Path(folder))
-            subfolders.clear()  # a run's own folders (checkpoints, logs) hold no runs
-        else:
-            subfolders.sort()
-            # os.walk lists a link to a folder but never enters it: a run behind one is
-            # listed here, and load_run reports it instead of reading it.
-            found += [
-                Path(folder, s)
-                for s in subfolders
-                if os.path.islink(os.path.join(folder, s))
-                and RunDirectory(Path(folder, s)).exists()
-            ]
+        if Path(folder).name == "checkpoints" and "episodes" in subfolders:
+            subfolders.remove("episodes")  # a run's episode chunks: thousands of files, no run
+        # os.walk lists a link to a folder but never enters it: a run behind one is
+        # listed here, and load_run reports it instead of reading it.
+        found += [
+            Path(folder, s)
+            for s in subfolders
+            if os.path.islink(os.path.join(folder, s)) and RunDirectory(Path(folder, s)).exists()
+        ]
     return sorted(found)
 
 
