@@ -155,6 +155,10 @@ class CoDesignRun:
             # A fresh run never continues a checkpoint: one left in a directory without a
             # config.json (deleted, or written by a dying process) belongs to an unknown run.
             self.dir.start_over()
+        else:  # a torn last line (a write cut short) would make every resume fail
+            repaired = self.dir.repair_study()
+            if repaired:
+                warnings.warn(repaired, stacklevel=3)
         self.codesign = CoDesign(
             self.config,
             env=self._env,
@@ -190,17 +194,22 @@ class CoDesignRun:
             name: (float(lo), float(hi))
             for name, lo, hi in zip(self.codesign.names, space.low, space.high, strict=True)
         }
-        self.history = rebuild_history(
-            self.dir.study_storage(),
-            {
-                "env_id": cfg.env_id,
-                "method": cfg.method,
-                "seed": cfg.seed,
-                "profile": self.settings.profile,
-            },
-            self.bounds,
-            self.dir.read_designs(),
-        )
+        identity = {
+            "env_id": cfg.env_id,
+            "method": cfg.method,
+            "seed": cfg.seed,
+            "profile": self.settings.profile,
+        }
+        designs = self.dir.read_designs()
+        try:
+            self.history = rebuild_history(self.dir.study_storage(), identity, self.bounds, designs)
+        except RunDataError:
+            raise
+        except Exception as err:  # noqa: BLE001 - Optuna reading a damaged journal
+            raise RunDataError(
+                f"{self.dir.study}: unreadable ({type(err).__name__}: {err}); it holds only "
+                "the studies for optuna-dashboard: move it away and start again"
+            ) from None
 
     def _verified_checkpoint(self) -> tuple[dict[str, Any], dict[str, Any], str | None] | None:
         """The checkpoint to resume from, with every check done and nothing changed yet: the

@@ -298,7 +298,13 @@ class RunDirectory:
         from optuna.storages import JournalStorage
         from optuna.storages.journal import JournalFileBackend
 
-        return JournalStorage(JournalFileBackend(str(self._inside(self.study))))
+        try:
+            return JournalStorage(JournalFileBackend(str(self._inside(self.study))))
+        except Exception as err:  # noqa: BLE001 - Optuna reading a damaged journal
+            raise RunDataError(
+                f"{self.study}: unreadable ({type(err).__name__}: {err}); it holds only the "
+                "studies for optuna-dashboard: move it away and start again"
+            ) from None
 
     def log_dir(self) -> Path:
         """A fresh ``logs/session-K`` per launch (SB3's CSV writer truncates existing files)."""
@@ -773,6 +779,33 @@ class RunDirectory:
                 )
         for name in sorted(coverage["chunks"]):
             self._chunk_bytes(name, coverage["chunks"][name])
+
+    def repair_study(self) -> str | None:
+        """Cut ``optuna.journal`` after its last whole line that parses (a write cut short,
+        by a full disk or a kill, leaves half a line that Optuna cannot read, and its next
+        append would glue a record onto it); returns what was dropped, or ``None``. The
+        journal is derived data: the searches' studies, for optuna-dashboard, and the history
+        study, rebuilt from ``designs.jsonl`` on every start; nothing a run computes reads it."""
+        if not self._inside(self.study).is_file():
+            return None
+        data = self.study.read_bytes()
+        keep = 0
+        for line in data.splitlines(keepends=True):
+            try:
+                whole = line.endswith(b"\n") and isinstance(json.loads(line), dict)
+            except ValueError:
+                whole = False
+            if not whole:
+                break
+            keep += len(line)
+        if keep == len(data):
+            return None
+        dropped = data[keep:].count(b"\n") + (not data.endswith(b"\n"))
+        atomic_write_bytes(self.study, data[:keep])
+        return (
+            f"{self.study}: dropped {len(data) - keep} bytes ({dropped} line(s)) from the first "
+            "torn or malformed line on (a write cut short); the studies before it are kept"
+        )
 
     def restore(self, coverage: dict[str, Any]) -> None:
         """Bring the directory back to what a verified checkpoint covers: finish a cut

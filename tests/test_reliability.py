@@ -6,6 +6,7 @@ before the first checkpoint, damaged checkpoints and tables, a crafted pickle, C
 
 import hashlib
 import io
+import json
 import os
 import signal
 import stat
@@ -441,3 +442,27 @@ def test_a_full_disk_names_the_file_and_how_to_resume(tmp_path, monkeypatch, cap
     assert "; free some space, then run c2 run " in err and err.endswith(" --resume")
     assert c2_main(cli_args(out, "--resume")) == 0
     same_results(out, reference)
+
+
+def test_a_torn_journal_line_is_dropped_on_resume(tmp_path, monkeypatch, reference):
+    out = tmp_path / "run"
+    killed_run(monkeypatch, out, 6)  # after iteration 1's search saved its study
+    journal = out / "optuna.journal"
+    whole = journal.read_bytes()
+    assert whole.endswith(b"\n") and len(whole.splitlines()) > 3
+    journal.write_bytes(whole + b'{"op_code": 5, "worker_id": "a-b", "study_id": 1, "va')
+    with pytest.warns(UserWarning, match=r"optuna.journal: dropped 53 bytes \(1 line\(s\)\)"):
+        run_codesign(config(), out, resume=True, progress=False)
+    same_results(out, reference)
+    for line in journal.read_bytes().splitlines():
+        json.loads(line)  # every line whole: Optuna reads it again
+
+
+def test_an_unreadable_journal_is_named(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "run"
+    killed_run(monkeypatch, out, 6)
+    journal = out / "optuna.journal"
+    journal.write_bytes(b'{"op_code": 99, "worker_id": "x"}\n' + journal.read_bytes())
+    assert c2_main(cli_args(out, "--resume")) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"c2: error: {journal}: unreadable") and len(err.splitlines()) == 1
