@@ -12,6 +12,7 @@ import errno
 import os
 import re
 import shlex
+import signal
 import sys
 from importlib import metadata
 from pathlib import Path
@@ -199,7 +200,40 @@ def _resume_command(args: argparse.Namespace) -> str:
     return shlex.join(["c2", *argv, "--resume"])
 
 
+class _Stopped(BaseException):
+    """SIGINT/SIGTERM while ``c2 run`` starts or ends, outside the run's own handler."""
+
+
+def _stop(signum: int, frame: object) -> None:
+    raise _Stopped(signal.Signals(signum).name)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    """``c2 run``: SIGINT and SIGTERM raise from its first line on (so that the run directory's
+    lock is released and no traceback is printed) and the run's own handler takes over while
+    it runs (:class:`~c2bench.run.CoDesignRun`)."""
+    previous = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _run(args)
+    except _Stopped as stop:
+        from c2bench.rundir import RunDirectory
+
+        named = args.out is not None and str(args.out).strip()
+        rundir = RunDirectory(args.out) if named else None
+        if rundir is not None and rundir.is_complete():
+            where = f"the run had completed: its files are in {args.out}"
+        elif rundir is not None and rundir.exists():
+            where = f"resume with: {_resume_command(args)}"
+        else:
+            where = "it stopped before the run started: run the same command again"
+        print(f"\nc2: interrupted ({stop}); {where}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def _run(args: argparse.Namespace) -> int:
     import torch
 
     import c2envs  # noqa: F401  (registers the C2 envs)

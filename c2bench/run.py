@@ -5,13 +5,17 @@ episode (its transitions, its table row, a checkpoint) and design iteration, and
 restores exactly what the newest good checkpoint covers, after checking everything it relies
 on (a refused resume changes nothing; a refused start leaves no files). SIGINT and SIGTERM
 stop the run at the next safe point (after the episode's checkpoint) and raise
-:class:`Interrupted`.
+:class:`Interrupted`; the first one says so at once on stderr, and a second one stops the run
+at once, wherever it is: the checkpoint protocol survives a kill at any point, so the last
+completed checkpoint stays the one a resume continues from. During :meth:`CoDesignRun._finish`
+(the plots and ``summary.json``, after the last checkpoint) a first signal lets it complete.
 """
 
 from __future__ import annotations
 
 import shutil
 import signal
+import sys
 import time
 import warnings
 from contextlib import ExitStack
@@ -31,6 +35,11 @@ from c2bench.rundir import RunDataError, RunDirectory, is_run_folder
 
 class Interrupted(Exception):
     """The run stopped on a signal after checkpointing; ``--resume`` continues it."""
+
+
+class _StopNow(BaseException):
+    """A second SIGINT/SIGTERM: raised by the handler wherever the run is (a BaseException,
+    so that no ``except Exception`` on the way swallows it)."""
 
 
 class CoDesignRun:
@@ -88,6 +97,7 @@ class CoDesignRun:
         self.config = config
         self.show_progress = progress
         self._stop_signal: int | None = None
+        self._stopping = self._finishing = False
         self._refused = False
         self.checkpoint_s = 0.0
         self._bar = None
@@ -295,13 +305,31 @@ class CoDesignRun:
 
     # ------------------------------------------------------------------ running
     def _on_signal(self, signum: int, frame: Any) -> None:
-        self._stop_signal = signum
+        if self._stopping:
+            return  # stopping already: the cleanup on the way out is not interrupted
+        name = signal.Signals(signum).name
+        if self._stop_signal is None:
+            self._stop_signal = signum
+            what = (
+                "writing the summary"
+                if self._finishing
+                else "finishing this episode, then saving a checkpoint"
+            )
+            print(
+                f"\nc2: {name}: {what}; Ctrl-C again to stop now, from the last checkpoint",
+                file=sys.stderr,
+                flush=True,
+            )
+            return
+        self._stopping = True
+        raise _StopNow(name)
 
     def run(self) -> dict[str, Any]:
         """Run (or continue) to the end and return the summary.
 
         Raises:
-            Interrupted: SIGINT or SIGTERM arrived; the run stopped at a checkpoint.
+            Interrupted: SIGINT or SIGTERM arrived; the run stopped at a checkpoint (the
+                first signal: after the episode's; a second: at once, from the last one).
         """
         from tqdm.auto import tqdm
 
@@ -317,13 +345,21 @@ class CoDesignRun:
                     unit="ep",
                 ) as self._bar:
                     finished = self.codesign.run(self)
+                self._bar = None
+                if not finished:
+                    raise Interrupted(signal.Signals(self._stop_signal).name)
+                self._finishing = True  # a first signal now lets the summary be written
+                return self._finish()
+            except _StopNow as stop:
+                self._stopping = True
+                raise Interrupted(
+                    f"{stop}, twice: stopped at once, from the last checkpoint"
+                ) from None
             finally:
+                self._stopping = True
                 self._bar = None
                 for s, handler in previous.items():
                     signal.signal(s, handler)
-            if not finished:
-                raise Interrupted(signal.Signals(self._stop_signal).name)
-            return self._finish()
 
     def _finish(self) -> dict[str, Any]:
         codesign, best = self.codesign, self.codesign.progress.best

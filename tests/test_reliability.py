@@ -23,6 +23,7 @@ import c2envs  # noqa: F401
 from c2bench import CoDesignRun, RunDirectory, resolve_config, run_codesign
 from c2bench import rundir as rundir_module
 from c2bench.cli import main as c2_main
+from c2bench.run import Interrupted
 from c2bench.rundir import RunDataError
 
 
@@ -466,3 +467,68 @@ def test_an_unreadable_journal_is_named(tmp_path, monkeypatch, capsys):
     assert c2_main(cli_args(out, "--resume")) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"c2: error: {journal}: unreadable") and len(err.splitlines()) == 1
+
+
+def test_a_second_sigint_stops_at_once_and_keeps_the_checkpoint(
+    tmp_path, monkeypatch, capsys, reference
+):
+    out = tmp_path / "run"
+    writes = {"n": 0}
+    original = rundir_module.atomic_write_bytes
+
+    def write(path, data):
+        if path.name in ("state.pt.sha256", "state.pt"):
+            writes["n"] += 1
+            if writes["n"] in (9, 10):  # the 5th checkpoint: before its hash, then its file
+                os.kill(os.getpid(), signal.SIGINT)
+        original(path, data)
+
+    monkeypatch.setattr(rundir_module, "atomic_write_bytes", write)
+    with pytest.raises(Interrupted) as info:
+        run_codesign(config(), out, progress=False)
+    monkeypatch.undo()
+    assert str(info.value) == "SIGINT, twice: stopped at once, from the last checkpoint"
+    err = capsys.readouterr().err
+    assert "c2: SIGINT: finishing this episode, then saving a checkpoint; Ctrl-C again" in err
+    assert not (out / "checkpoints" / "state.pt").exists()  # cut between hash and file
+    assert not (out / ".lock").exists()
+    run_codesign(config(), out, resume=True, progress=False)
+    same_results(out, reference)
+
+
+SIGNAL_SCRIPT = """
+import os, signal, sys
+from c2bench import RunDirectory
+from c2bench.run import CoDesignRun
+from c2bench.cli import main
+target, kills = sys.argv[1], int(sys.argv[2])
+cls = RunDirectory if target == "create" else CoDesignRun
+original = getattr(cls, target)
+def patched(self, *args, **kwargs):
+    for _ in range(kills):
+        os.kill(os.getpid(), signal.SIGTERM)
+    return original(self, *args, **kwargs)
+setattr(cls, target, patched)
+sys.exit(main(sys.argv[3:]))
+"""
+
+
+@pytest.mark.parametrize(
+    ("target", "kills", "code", "message"),
+    [
+        ("create", 1, 130, "it stopped before the run started: run the same command again"),
+        ("_finish", 1, 0, "c2: SIGTERM: writing the summary; Ctrl-C again to stop now"),
+        ("_finish", 2, 130, "SIGTERM, twice: stopped at once"),
+    ],
+)
+def test_signals_while_a_run_starts_or_finishes(tmp_path, target, kills, code, message):
+    out = tmp_path / "run"
+    argv = [sys.executable, "-c", SIGNAL_SCRIPT, target, str(kills), *cli_args(out)]
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == code, proc.stderr
+    assert message in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    assert not (out / ".lock").exists()
+    if code == 130:  # the command it prints completes the run
+        resume = [] if target == "create" else ["--resume"]
+        assert c2_main(cli_args(out, *resume)) == 0
+    assert RunDirectory(out).is_complete()
