@@ -34,7 +34,7 @@ from c2algos.codesign.loop import eval_seeds
 from c2algos.codesign.trainer import rollout
 from c2bench.registries import check_env_id, registered_method
 from c2bench.run_settings import RunSettings
-from c2bench.rundir import RunDataError, RunDirectory
+from c2bench.rundir import RunDataError, RunDirectory, file_sha256
 
 POLICY_WEIGHTS = "policy.pth"  # the member of an SB3 zip that holds the policy's state dict
 
@@ -70,7 +70,9 @@ def load_policy(
 
     Raises:
         RunDataError: the record names another policy class than the method's learner, or
-            the zip is missing, not an SB3 zip, or holds no weights that fit that learner.
+            the zip is missing, not the one the run saved (its SHA-256 differs from the one
+            ``summary.json`` or the checkpoint records), not an SB3 zip, or holds no weights
+            that fit that learner.
     """
     spec = registered_method(config.method)
     model = LEARNERS[spec.individual](env, config, "cpu")
@@ -85,6 +87,13 @@ def load_policy(
             f"{learner.__qualname__}); c2 eval builds policies from the method registry only"
         )
     path = rundir.policy_path(record["iteration"])
+    name = str(path.relative_to(rundir.root))
+    recorded_sha = rundir.recorded_policy_digests().get(name)
+    if recorded_sha is not None and path.is_file() and file_sha256(path) != recorded_sha:
+        raise RunDataError(
+            f"{path}: not the policy the run saved (its SHA-256 differs from the one the run "
+            "recorded): replaying it would not give the recorded returns; restore it"
+        )
     try:
         with zipfile.ZipFile(path) as archive:
             data = archive.read(POLICY_WEIGHTS)

@@ -30,7 +30,13 @@ from c2algos.codesign.trainer import Chunk
 from c2bench.history import add_design, rebuild_history
 from c2bench.run_plots import plot_beta, plot_designs
 from c2bench.run_settings import RunSettings
-from c2bench.rundir import RunDataError, RunDirectory, is_run_folder
+from c2bench.rundir import (
+    RunDataError,
+    RunDirectory,
+    chain_sha256,
+    file_sha256,
+    is_run_folder,
+)
 
 
 class Interrupted(Exception):
@@ -180,6 +186,8 @@ class CoDesignRun:
             self.dir.create(self.settings.to_dict(), torch_threads=torch.get_num_threads())
         if loaded is None:
             self.coverage: dict[str, Any] = {"design_rows": 0, "episode_rows": 0, "chunks": {}}
+            self.coverage["sha256"] = self.dir.table_digests(self.coverage)  # of no lines
+            self.coverage["policies"] = {}
             self._checkpoint()
         else:
             state, self.coverage, warning = loaded
@@ -195,6 +203,10 @@ class CoDesignRun:
                     stacklevel=2,
                 )
             self.dir.restore(self.coverage)
+            # A checkpoint written before the hashes were: they start from what it covers.
+            self.coverage.setdefault("sha256", self.dir.table_digests(self.coverage))
+            if "policies" not in self.coverage:
+                self.coverage["policies"] = self.dir.policy_digests(self.dir.read_designs())
             self.codesign.load_state_dict(state, self.dir.load_chunks(self.coverage["chunks"]))
             best = self.codesign.progress.best
             if best is not None:
@@ -265,7 +277,7 @@ class CoDesignRun:
     def on_episode(self, row: dict[str, Any], chunk: Chunk) -> None:
         name = self.dir.chunk_path(row["iteration"], row["episode"]).name
         self.coverage["chunks"][name] = self.dir.save_chunk(row["iteration"], row["episode"], chunk)
-        self.dir.append_episode(row)
+        self._chain(self.dir.episodes, self.dir.append_episode(row))
         self.coverage["episode_rows"] += 1
         self._checkpoint()
         if self._bar is not None:
@@ -278,7 +290,8 @@ class CoDesignRun:
             record["iteration"], self.codesign.trainer.individual.save, is_best
         )
         record["policy_class"] = _qualified_name(type(self.codesign.trainer.individual))
-        self.dir.append_design(record)
+        self.coverage["policies"][record["policy"]] = file_sha256(self.dir.root / record["policy"])
+        self._chain(self.dir.designs, self.dir.append_design(record))
         self.coverage["design_rows"] += 1
         add_design(self.history, self.bounds, record)
         self._checkpoint()
@@ -293,7 +306,12 @@ class CoDesignRun:
 
     def on_probe(self, record: dict[str, Any]) -> None:
         # Before its design row: a resume truncates probe.jsonl to the rows designs.jsonl has.
-        self.dir.append_probe(record)
+        self._chain(self.dir.probe, self.dir.append_probe(record))
+
+    def _chain(self, table: Path, lines: list[str]) -> None:
+        """Grow the table's hash in the coverage by the lines just appended."""
+        digests = self.coverage["sha256"]
+        digests[table.name] = chain_sha256(lines, digests[table.name])
 
     def should_stop(self) -> bool:
         return self._stop_signal is not None
@@ -385,6 +403,7 @@ class CoDesignRun:
             "policy_class": _qualified_name(type(codesign.trainer.individual)),
             "best_policy": self.dir.best_policy.name,
             "env_steps": codesign.progress.env_steps,
+            "integrity": self.dir.integrity(self.coverage),
         }
         self.dir.write_summary(summary)
         return summary

@@ -22,7 +22,8 @@
 ``probe.jsonl``                   the surrogate probe (option ``probe_designs``): one JSON object
                                   per design iteration, the probe designs' surrogate scores and
                                   zero-shot returns of the population policy
-``summary.json``                  written last: ``status: complete`` and the best design
+``summary.json``                  written last: ``status: complete``, the best design and the
+                                  tables' and policies' hashes (``integrity``)
 ``bench.log``                     a sweep's (``c2 bench run``) stdout and stderr of this run
 ``.lock``                         held (``flock``) by the process that runs the directory;
                                   removed when it ends
@@ -150,6 +151,20 @@ def atomic_write_text(path: Path, text: str) -> None:
 
 def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
+
+
+def chain_sha256(lines: list[str], digest: str = "") -> str:
+    """The SHA-256 chained over ``lines`` (each without its line end), from ``digest``: a
+    table's hash grows one append at a time (``chain_sha256([line], previous)``), and equals
+    the chain over the whole table read back. ``""`` for no lines."""
+    for line in lines:
+        digest = _sha256(f"{digest}\n{line}".encode())
+    return digest
+
+
+def file_sha256(path: Path | str) -> str:
+    """The SHA-256 of a file's bytes."""
+    return _sha256(Path(path).read_bytes())
 
 
 def temp_of(name: str) -> tuple[str, ...]:
@@ -505,11 +520,12 @@ class RunDirectory:
         return value
 
     # ------------------------------------------------------------------ tables
-    def _append_line(self, path: Path, line: str) -> None:
+    def _append_line(self, path: Path, line: str) -> list[str]:
         with naming(path), self._inside(path).open("a", newline="") as f:
             f.write(line + "\n")
             f.flush()
             os.fsync(f.fileno())
+        return [line]
 
     def _lines(self, path: Path) -> list[str]:
         """The file's lines (without their ends); ``[]`` when it does not exist."""
@@ -520,8 +536,9 @@ class RunDirectory:
         except (OSError, UnicodeDecodeError) as err:
             raise RunDataError(f"{path}: unreadable ({err})") from None
 
-    def append_design(self, record: dict[str, Any]) -> None:
-        self._append_line(self.designs, json.dumps(record))
+    def append_design(self, record: dict[str, Any]) -> list[str]:
+        """Append one design record; returns the line written (for :func:`chain_sha256`)."""
+        return self._append_line(self.designs, json.dumps(record))
 
     def read_designs(self) -> list[dict[str, Any]]:
         """Every design record, checked: one JSON object per line with consecutive
@@ -549,9 +566,10 @@ class RunDirectory:
             records.append(record)
         return records
 
-    def append_probe(self, record: dict[str, Any]) -> None:
-        """Append one design iteration's probe record (see :func:`read_probe`)."""
-        self._append_line(self.probe, json.dumps(record))
+    def append_probe(self, record: dict[str, Any]) -> list[str]:
+        """Append one design iteration's probe record (see :func:`read_probe`); returns the
+        line written."""
+        return self._append_line(self.probe, json.dumps(record))
 
     def read_probe(self) -> list[dict[str, Any]]:
         """The surrogate probe's records, one per design iteration, in order: each
@@ -575,13 +593,18 @@ class RunDirectory:
             records.append(record)
         return records
 
-    def append_episode(self, row: dict[str, Any]) -> None:
+    def append_episode(self, row: dict[str, Any]) -> list[str]:
+        """Append one training-episode row (and the header, to a new table); returns the
+        lines written."""
         new = not self._inside(self.episodes).exists()
+        text = io.StringIO()
+        writer = csv.writer(text, lineterminator="\n")
+        if new:
+            writer.writerow(EPISODE_COLUMNS)
+        writer.writerow(["" if row.get(c) is None else row[c] for c in EPISODE_COLUMNS])
         with naming(self.episodes), self.episodes.open("a", newline="") as f:
-            writer = csv.writer(f, lineterminator="\n")
-            if new:
-                writer.writerow(EPISODE_COLUMNS)
-            writer.writerow(["" if row.get(c) is None else row[c] for c in EPISODE_COLUMNS])
+            f.write(text.getvalue())
+        return text.getvalue().splitlines()
 
     def read_episodes(self) -> list[dict[str, Any]]:
         """Every training-episode row, typed; ``RunDataError`` for a malformed row."""
@@ -756,8 +779,9 @@ class RunDirectory:
 
     def verify_coverage(self, coverage: dict[str, Any]) -> None:
         """Check, reading only, everything :meth:`restore` and a resumed run rely on: the
-        covered lines of the tables parse, every covered chunk is there with its SHA-256, and
-        every covered design row's policy file exists (it cannot be recreated).
+        covered lines of the tables parse and have the SHA-256 the checkpoint recorded, every
+        covered chunk is there with its SHA-256, and every covered design row's policy file
+        exists (it cannot be recreated) with its recorded SHA-256.
 
         Raises:
             RunDataError: naming the first file that fails.
@@ -777,6 +801,7 @@ class RunDirectory:
                     f"{policy}: missing (the policy of {self.designs.name} line {n}); it "
                     "cannot be recreated: restore it, or start the run again in another folder"
                 )
+        self._check_digests(coverage, designs)
         for name in sorted(coverage["chunks"]):
             self._chunk_bytes(name, coverage["chunks"][name])
 
@@ -806,6 +831,110 @@ class RunDirectory:
             f"{self.study}: dropped {len(data) - keep} bytes ({dropped} line(s)) from the first "
             "torn or malformed line on (a write cut short); the studies before it are kept"
         )
+
+    def _covered(self, coverage: dict[str, Any]) -> dict[Path, int]:
+        """How many lines of each table a checkpoint covers (``episodes.csv``: its header
+        too; ``probe.jsonl``: a line per design row where the run has one)."""
+        rows, episode_rows = coverage["design_rows"], coverage["episode_rows"]
+        return {
+            self.designs: rows,
+            self.episodes: episode_rows + 1 if episode_rows else 0,
+            self.probe: rows if self.probe.exists() else 0,
+        }
+
+    def table_digests(self, coverage: dict[str, Any]) -> dict[str, str]:
+        """The :func:`chain_sha256` of the lines ``coverage`` covers, per table file name:
+        what a checkpoint records (``coverage["sha256"]``), and checks on resume."""
+        return {
+            path.name: chain_sha256(self._covered_lines(path, keep))
+            for path, keep in self._covered(coverage).items()
+        }
+
+    def policy_digests(self, records: list[dict[str, Any]]) -> dict[str, str]:
+        """The SHA-256 of each record's policy file, by its path in the run directory."""
+        digests = {}
+        for record in records:
+            policy = self.policy_path(record["iteration"])
+            digests[str(policy.relative_to(self.root))] = file_sha256(policy)
+        return digests
+
+    def _check_digests(self, coverage: dict[str, Any], designs: list[dict[str, Any]]) -> None:
+        """The covered lines and policies against the SHA-256 the checkpoint recorded (a
+        checkpoint written before they were recorded has none, and is not checked)."""
+        recorded = coverage.get("sha256")
+        if isinstance(recorded, dict):
+            for path, keep in self._covered(coverage).items():
+                digest = chain_sha256(self._covered_lines(path, keep))
+                if recorded.get(path.name, "") != digest:
+                    raise RunDataError(
+                        f"{path}: its first {keep} lines, which the checkpoint covers, are not "
+                        "the lines the run wrote (their SHA-256 differs): restore the file, or "
+                        "start the run again in another folder; nothing was changed"
+                    )
+        policies = coverage.get("policies")
+        if isinstance(policies, dict):
+            for name, digest in self.policy_digests(designs).items():
+                if name in policies and policies[name] != digest:
+                    raise RunDataError(
+                        f"{self.root / name}: not the policy the run saved (its SHA-256 "
+                        "differs from the checkpoint's): restore it, or start the run again "
+                        "in another folder; nothing was changed"
+                    )
+
+    def integrity(self, coverage: dict[str, Any]) -> dict[str, Any]:
+        """What ``summary.json`` records of a finished run's files (``integrity``): each
+        table's line count and :func:`chain_sha256`, each policy's SHA-256."""
+        record: dict[str, Any] = {
+            path.name: {"lines": keep, "sha256": coverage["sha256"][path.name]}
+            for path, keep in self._covered(coverage).items()
+        }
+        record["policies"] = dict(coverage["policies"])
+        return record
+
+    def integrity_problems(self, integrity: Any) -> list[tuple[Path, str]]:
+        """Every file that differs from what ``summary.json``'s ``integrity`` records: a
+        table whose lines or line count differ, a policy missing or changed."""
+        if not isinstance(integrity, dict) or not isinstance(integrity.get("policies"), dict):
+            return [(self.summary, "its integrity record is malformed")]
+        problems = []
+        for path in (self.designs, self.episodes, self.probe):
+            spec = integrity.get(path.name)
+            if not isinstance(spec, dict) or not isinstance(spec.get("lines"), int):
+                problems.append((self.summary, f"its integrity record of {path.name} is malformed"))
+                continue
+            lines = self._lines(path)
+            if len(lines) != spec["lines"]:
+                problems.append((path, f"{len(lines)} lines, summary.json records {spec['lines']}"))
+            elif chain_sha256(lines) != spec.get("sha256"):
+                problems.append(
+                    (path, "its lines are not the ones the run wrote (their SHA-256 differs "
+                     "from summary.json's)")
+                )  # fmt: skip
+        for name, digest in sorted(integrity["policies"].items()):
+            path = self._inside(self.root / str(name))
+            if not path.is_file():
+                problems.append((path, "missing (summary.json records its SHA-256)"))
+            elif file_sha256(path) != digest:
+                problems.append(
+                    (path, "not the policy the run saved (its SHA-256 differs from "
+                     "summary.json's)")
+                )  # fmt: skip
+        return problems
+
+    def recorded_policy_digests(self) -> dict[str, str]:
+        """The SHA-256 of each policy as the run recorded it: ``summary.json``'s, else the
+        newest checkpoint's (``{}`` for a run made before they were recorded, or without a
+        checkpoint that loads)."""
+        summary = self.read_summary()
+        if summary is not None and isinstance(summary.get("integrity"), dict):
+            policies = summary["integrity"].get("policies")
+            return dict(policies) if isinstance(policies, dict) else {}
+        try:
+            loaded = self.load_checkpoint()
+        except RunDataError:
+            return {}
+        policies = loaded[1].get("policies") if loaded else None
+        return dict(policies) if isinstance(policies, dict) else {}
 
     def restore(self, coverage: dict[str, Any]) -> None:
         """Bring the directory back to what a verified checkpoint covers: finish a cut

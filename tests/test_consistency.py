@@ -111,6 +111,23 @@ def _first_value(value: float) -> Callable[[dict], None]:
     return lambda record: record["morph"].update({next(iter(record["morph"])): value})
 
 
+def _nudge_return(rows: list[list[str]]) -> list[list[str]]:
+    first = list(rows[0])
+    first[2] = repr(float(first[2]) + 1.0)  # the "return" column
+    return [first, *rows[1:]]
+
+
+def _nudge_design(record: dict) -> None:
+    name, value = next(iter(record["morph"].items()))
+    record["morph"][name] = 1.0 if value != 1.0 else 1.01  # inside every env's bounds
+
+
+def _replace_policy(run: RunDirectory) -> None:
+    (run.policies / "iteration-001.zip").write_bytes(
+        (run.policies / "iteration-000.zip").read_bytes()
+    )
+
+
 # (kind, damage, the file the problem names): each a run whose files all still parse.
 CASES = {
     "complete, last iteration missing": ("truncated-designs", _drop_last_design, "designs.jsonl"),
@@ -175,6 +192,13 @@ CASES = {
     "another profile than the experiment's": (
         "settings-differ", _edit_experiment(_set("profile", "quick")), "config.json",
     ),
+    "a return in episodes.csv": ("tampered", _edit_rows(_nudge_return), "episodes.csv"),
+    "an in-bounds design value": ("tampered", _edit_record(0, _nudge_design), "designs.jsonl"),
+    "a surrogate value": (
+        "tampered", _edit_record(1, lambda r: r.update(surrogate=r["surrogate"] + 1.0)),
+        "designs.jsonl",
+    ),
+    "a policy replaced": ("tampered", _replace_policy, "policies/iteration-001.zip"),
     "an env id that is not registered": (
         "unknown-env", _edit_json("config.json", _set("env_id", "Nonesuch-v0")), "config.json",
     ),
@@ -263,5 +287,13 @@ def test_a_key_the_run_predates_is_not_held_against_it(sweep: tuple[Path, RunDir
     root, run = sweep
     _edit_json("config.json", lambda c: c.pop("beta_rule"))(run)
     _edit_experiment(lambda e: e["overrides"].update(beta_rule="paper"))(run)
+    report = build_report(root)
+    assert report.problems == [] and len(report.runs) == 1
+
+
+def test_a_run_without_integrity_hashes_is_read_as_before(sweep: tuple[Path, RunDirectory]) -> None:
+    root, run = sweep
+    _edit_json("summary.json", lambda summary: summary.pop("integrity"))(run)
+    _edit_rows(_nudge_return)(run)  # undetectable without the hashes, as before they existed
     report = build_report(root)
     assert report.problems == [] and len(report.runs) == 1

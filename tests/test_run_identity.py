@@ -377,3 +377,91 @@ def test_the_report_reads_nested_runs_and_names_folders_without_a_config(finishe
     assert [(p.kind, p.path.relative_to(root).as_posix()) for p in problems] == [
         ("bad-config", "killed/config.json")
     ]
+
+
+# ----------------------------------------------------------------------------- issue 49.13
+def _edit_line(name, index, edit):
+    def damage(out):
+        path = out / name
+        lines = path.read_text().splitlines()
+        lines[index] = edit(lines[index])
+        path.write_text("".join(line + "\n" for line in lines))
+
+    return damage
+
+
+def _json_edit(edit):
+    def change(line):
+        record = json.loads(line)
+        edit(record)
+        return json.dumps(record)
+
+    return change
+
+
+def _csv_return(line):
+    fields = line.split(",")
+    fields[2] = repr(float(fields[2]) + 1.0)
+    return ",".join(fields)
+
+
+def _morph(record):
+    name, value = next(iter(record["morph"].items()))
+    record["morph"][name] = 1.0 if value != 1.0 else 1.01
+
+
+def _swap_policy(out):
+    (out / "policies" / "iteration-001.zip").write_bytes(
+        (out / "policies" / "iteration-000.zip").read_bytes()
+    )
+
+
+@pytest.mark.parametrize(
+    ("damage", "named"),
+    [
+        (_edit_line("episodes.csv", 2, _csv_return), "episodes.csv: its first 5 lines"),
+        (_edit_line("designs.jsonl", 0, _json_edit(_morph)), "designs.jsonl: its first 2 lines"),
+        (
+            _edit_line("designs.jsonl", 1, _json_edit(lambda r: r.update(surrogate=0.5))),
+            "designs.jsonl: its first 2 lines",
+        ),
+        (_swap_policy, "iteration-001.zip: not the policy the run saved"),
+    ],
+    ids=["episode-return", "in-bounds-morph", "surrogate", "replaced-policy"],
+)
+def test_a_single_edit_of_what_the_checkpoint_covers_is_refused(
+    finished, tmp_path, capsys, damage, named
+):
+    out = copy_run(finished, "hc1", tmp_path)
+    damage(out)
+    assert named in refused(out, capsys)
+
+
+def test_c2_eval_refuses_a_replaced_policy(finished, tmp_path, capsys):
+    out = copy_run(finished, "hc1", tmp_path)
+    assert c2_main(["eval", str(out), "--design", "1"]) == 0
+    capsys.readouterr()
+    _swap_policy(out)
+    assert c2_main(["eval", str(out), "--design", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "iteration-001.zip: not the policy the run saved" in err and len(err.splitlines()) == 1
+    (out / "summary.json").unlink()  # a partial run: checked against the checkpoint
+    assert c2_main(["eval", str(out), "--design", "1"]) == 2
+    assert "not the policy the run saved" in capsys.readouterr().err
+
+
+def test_a_checkpoint_without_hashes_still_resumes(finished, tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    killed_run(monkeypatch, out, 5, config())  # after iteration 0's design row
+    rundir = RunDirectory(out)
+    loaded = th.load(rundir.checkpoint, weights_only=True)
+    del loaded["coverage"]["sha256"], loaded["coverage"]["policies"]  # as written before
+    buffer = io.BytesIO()
+    th.save(loaded, buffer)
+    rundir.checkpoint.write_bytes(buffer.getvalue())
+    digest = hashlib.sha256(buffer.getvalue()).hexdigest()
+    (out / "checkpoints" / "state.pt.sha256").write_text(digest + "\n")
+    run_codesign(config(), out, resume=True, progress=False)
+    reference = RunDirectory(finished / "hc1")
+    assert rundir.episodes.read_bytes() == reference.episodes.read_bytes()
+    assert rundir.integrity_problems(rundir.read_summary()["integrity"]) == []

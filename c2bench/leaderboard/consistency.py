@@ -30,6 +30,9 @@ unknown-env          the env id is not registered (or does not build with the en
                      the designs cannot be checked
 unknown-coordinates  a design's coordinate names are not the env's ``morph_names``
 out-of-bounds        a design coordinate outside the env's ``morph_space``
+tampered             ``designs.jsonl``, ``episodes.csv``, ``probe.jsonl`` or a policy file
+                     differs from the line count and SHA-256 that ``summary.json`` records
+                     (``integrity``, runs finished since it is written): any edit of a value
 ===================  ===========================================================================
 
 Nothing is imported that a run directory names (:mod:`c2bench.registries`): a ``module:EnvId``
@@ -70,6 +73,7 @@ KINDS = (
     "unknown-env",
     "unknown-coordinates",
     "out-of-bounds",
+    "tampered",
 )
 
 Finding = tuple[str, Path, str]  # (kind, the file that shows it, what disagrees)
@@ -111,7 +115,16 @@ def check_run(
         *_iterations(run),
         *_evaluations(run),
         *_designs(run),
+        *_integrity(run),
     ]
+
+
+def _integrity(run: _Run) -> list[Finding]:
+    """The files against the hashes ``summary.json`` records (runs made before it did: none)."""
+    if run.summary is None or "integrity" not in run.summary:
+        return []
+    problems = run.directory.integrity_problems(run.summary["integrity"])
+    return [("tampered", path, message) for path, message in problems]
 
 
 # ----------------------------------------------------------------------------- place, plan
