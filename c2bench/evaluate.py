@@ -21,6 +21,7 @@ import dataclasses
 import io
 import shutil
 import tempfile
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -70,9 +71,10 @@ def load_policy(
 
     Raises:
         RunDataError: the record names another policy class than the method's learner, or
-            the zip is missing, not the one the run saved (its SHA-256 differs from the one
-            ``summary.json`` or the checkpoint records), not an SB3 zip, or holds no weights
-            that fit that learner.
+            the zip is missing, not an SB3 zip, or holds no weights that fit that learner.
+
+    Warns (``UserWarning``) when the zip is not the one the run saved: its SHA-256 differs
+    from the one ``summary.json`` (or, for an unfinished run, the checkpoint) records.
     """
     spec = registered_method(config.method)
     model = LEARNERS[spec.individual](env, config, "cpu")
@@ -90,9 +92,11 @@ def load_policy(
     name = str(path.relative_to(rundir.root))
     recorded_sha = rundir.recorded_policy_digests().get(name)
     if recorded_sha is not None and path.is_file() and file_sha256(path) != recorded_sha:
-        raise RunDataError(
+        warnings.warn(
             f"{path}: not the policy the run saved (its SHA-256 differs from the one the run "
-            "recorded): replaying it would not give the recorded returns; restore it"
+            "recorded): its returns are not the run's",
+            UserWarning,
+            stacklevel=2,
         )
     try:
         with zipfile.ZipFile(path) as archive:

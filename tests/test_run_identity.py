@@ -437,17 +437,16 @@ def test_a_single_edit_of_what_the_checkpoint_covers_is_refused(
     assert named in refused(out, capsys)
 
 
-def test_c2_eval_refuses_a_replaced_policy(finished, tmp_path, capsys):
+def test_c2_eval_warns_of_a_replaced_policy(finished, tmp_path, capsys):
     out = copy_run(finished, "hc1", tmp_path)
     assert c2_main(["eval", str(out), "--design", "1"]) == 0
-    capsys.readouterr()
+    assert "not the policy the run saved" not in capsys.readouterr().err
     _swap_policy(out)
-    assert c2_main(["eval", str(out), "--design", "1"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert "iteration-001.zip: not the policy the run saved" in err and len(err.splitlines()) == 1
+    with pytest.warns(UserWarning, match=r"iteration-001.zip: not the policy the run saved"):
+        assert c2_main(["eval", str(out), "--design", "1"]) == 0
     (out / "summary.json").unlink()  # a partial run: checked against the checkpoint
-    assert c2_main(["eval", str(out), "--design", "1"]) == 2
-    assert "not the policy the run saved" in capsys.readouterr().err
+    with pytest.warns(UserWarning, match="not the policy the run saved"):
+        assert c2_main(["eval", str(out), "--design", "1"]) == 0
 
 
 def test_a_checkpoint_without_hashes_still_resumes(finished, tmp_path, monkeypatch):
