@@ -20,7 +20,17 @@ Rows (each case holds when the outcome below is seen):
   symbolic links out of the run: nothing runs (a marker file never appears), nothing outside
   changes.
 * leaderboard: inconsistent run directories beside a good one: each is listed under "Problems"
-  with its path and ``--strict`` fails.
+  with its path and ``--strict`` fails (single-field edits of a table value or a replaced
+  policy among them: ``tampered``, by the hashes ``summary.json`` records).
+* hostile ``--out`` (issue 49): a folder of the user's (with names a run also writes and temp
+  files of its own), ``--out ""``, an ``--out`` inside or around another run, a folder a start
+  killed before its ``config.json`` left: refused with one line and nothing of the user's
+  changed, or started as written; a report of nested runs reads them all; ``c2 eval`` of a
+  replaced policy warns.
+* signals (issue 49): SIGINT then SIGINT at once (stops at once, resumes to the uninterrupted
+  run), SIGINT or SIGTERM while ``c2 run`` starts (after its lock, before the run's handler)
+  and while it writes the summary: no traceback, no ``.lock`` left, and the command it prints
+  completes the run.
 
 The runs are tiny (2 design iterations of 30-step episodes): the whole table takes a few
 minutes on 2 cores. Exit status 1 when a row does not hold.
@@ -440,6 +450,44 @@ def _new_creation(out: Path) -> None:
     rundir.create(rundir.read_config())  # what `c2 run` of the same command elsewhere writes
 
 
+def _edit_episode_return(out: Path) -> None:
+    path = RunDirectory(out).episodes
+    lines = path.read_text().splitlines()
+    fields = lines[2].split(",")
+    fields[2] = repr(float(fields[2]) + 1.0)  # the "return" column
+    lines[2] = ",".join(fields)
+    path.write_text("".join(line + "\n" for line in lines))
+
+
+def _nudge_morph(record: dict) -> None:
+    name, value = next(iter(record["morph"].items()))
+    record["morph"][name] = 1.0 if value != 1.0 else 1.01  # inside every env's bounds
+
+
+def _nudge_surrogate(record: dict) -> None:
+    record["surrogate"] = (record["surrogate"] or 0.0) + 1.0
+
+
+def _edit_design(edit: Callable[[dict], None]) -> Callable[[Path], None]:
+    def damage(out: Path) -> None:
+        path = RunDirectory(out).designs
+        records = [json.loads(line) for line in path.read_text().splitlines()]
+        edit(records[-1])
+        path.write_text("".join(json.dumps(r) + "\n" for r in records))
+
+    return damage
+
+
+def _replace_policy(out: Path) -> None:
+    policies = sorted(RunDirectory(out).policies.glob("iteration-*.zip"))
+    policies[-1].write_bytes(policies[0].read_bytes())
+
+
+def _torn_journal(out: Path) -> None:
+    with RunDirectory(out).study.open("ab") as f:
+        f.write(b'{"op_code": 5, "worker_id": "a-b", "study_id": 1, "va')
+
+
 def row_corruption(bench: Bench) -> Row:
     row = Row("corruption and identity (a finished run damaged, then --resume)")
     reference = results(bench.reference("hc1"))
@@ -482,6 +530,11 @@ def row_corruption(bench: Bench) -> Row:
         "stray temp files": (_stray_temps, recovers),
         "a rotation cut between its renames": (_cut_rotation, recovers),
         "checkpoints deleted (starts over)": (_no_checkpoints, recovers),
+        "a return in episodes.csv edited": (_edit_episode_return, refused),
+        "an in-bounds design value edited": (_edit_design(_nudge_morph), refused),
+        "a surrogate value edited": (_edit_design(_nudge_surrogate), refused),
+        "a policy replaced by another": (_replace_policy, refused),
+        "a torn last line in optuna.journal": (_torn_journal, recovers),
     }
     for label, (damage, expected) in cases.items():
         row.attempt(label, lambda d=damage, e=expected: _damaged_resume(bench, d, e, reference))
@@ -686,6 +739,10 @@ def row_leaderboard(bench: Bench) -> Row:
         "a duplicate of a run in another folder": lambda d: shutil.copytree(
             d.root, d.root.parents[2] / "copy" / place
         ),
+        "a return in episodes.csv edited": lambda d: _edit_episode_return(d.root),
+        "an in-bounds design value edited": lambda d: _edit_design(_nudge_morph)(d.root),
+        "a surrogate value edited": lambda d: _edit_design(_nudge_surrogate)(d.root),
+        "a policy replaced by another": lambda d: _replace_policy(d.root),
     }
     for label, damage in cases.items():
         row.attempt(label, lambda d=damage: _inconsistent_report(bench, d, place))
@@ -703,6 +760,155 @@ def _inconsistent_report(
     return _listed(root, place)
 
 
+# ----------------------------------------------------------------------------- hostile --out
+def _user_folder(root: Path) -> Path:
+    """A folder of the user's, with names a run also writes and temp files of its own."""
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "notes.txt").write_text("mine")
+    (root / "designs.jsonl").write_text("my own table\n")
+    (root / "optuna.journal").write_text("my own study\n")
+    (root / ".notes.txt.x1.tmp").write_text("an editor's temp file")
+    for folder in ("checkpoints", "policies", "data"):
+        (root / folder).mkdir(exist_ok=True)
+        (root / folder / "mine.bin").write_bytes(b"\x00")
+        (root / folder / ".draft.abc123.tmp").write_text("another temp file")
+    return root
+
+
+def _refused_unchanged(argv: list[str], watched: Path, expect: str) -> tuple[bool, str]:
+    before = tree_snapshot(watched)
+    code, err = c2(argv)
+    ok = code == 2 and one_clean_line(err) and expect in err
+    return ok and tree_snapshot(watched) == before, f"exit {code}: {err.strip()[-200:]}"
+
+
+def _empty_out(bench: Bench) -> tuple[bool, str]:
+    folder = _user_folder(bench.fresh("empty-out") / "cwd")
+    cwd = Path.cwd()
+    os.chdir(folder)
+    try:
+        return _refused_unchanged(_with_out(""), folder, "empty")
+    finally:
+        os.chdir(cwd)
+
+
+def _with_out(out: str) -> list[str]:
+    argv = run_args(Path("x"))
+    argv[argv.index("--out") + 1] = out
+    return argv
+
+
+def _killed_before_config(bench: Bench) -> tuple[bool, str]:
+    out = bench.fresh("killed-start") / "run"
+    (out / "logs" / "session-0").mkdir(parents=True)
+    (out / "optuna.journal").write_bytes(b"")
+    (out / ".lock").write_text("99999999\n")  # what a kill -9 after the lock leaves
+    code, err = c2([*run_args(out), "--resume"])
+    ok = code == 2 and one_clean_line(err) and "without --resume" in err
+    again, err2 = c2(run_args(out))
+    ok = ok and again == 0 and results(out) == results(bench.reference("hc1"))
+    ok = ok and not RunDirectory(out).lock_file.exists()
+    return ok, f"--resume exit {code}: {err.strip()[-150:]}; again exit {again}: {err2[-150:]}"
+
+
+def _nested_report(bench: Bench) -> tuple[bool, str]:
+    from c2bench.leaderboard.reading import read_runs
+
+    root = bench.fresh("nested-report")
+    shutil.copytree(bench.reference("hc2"), root, dirs_exist_ok=True)  # `c2 run --out ROOT`
+    shutil.copytree(bench.reference("hc1"), root / HC / "c2" / "seed1")
+    runs, problems = read_runs(root)
+    found = sorted(str(r.run_dir.relative_to(root)) for r in runs)
+    return found == [".", f"{HC}/c2/seed1"] and not problems, f"runs {found}; {problems}"
+
+
+def _eval_replaced(bench: Bench) -> tuple[bool, str]:
+    out = bench.copy("hc1", unfinish=False)
+    _replace_policy(out)
+    last = len(RunDirectory(out).read_designs()) - 1
+    code, err = c2(["eval", str(out), "--design", str(last)])
+    return code == 0 and "not the policy the run saved" in err, f"exit {code}: {err[-200:]}"
+
+
+def row_hostile_out(bench: Bench) -> Row:
+    row = Row("hostile --out, nested runs, a replaced policy (issue 49)")
+    user = lambda: _user_folder(bench.fresh("user") / "mine")  # noqa: E731
+    row.attempt(
+        "a folder of the user's",
+        lambda: _refused_unchanged(run_args(f := user()), f, "not a run's"),
+    )
+    row.attempt(
+        "a folder of the user's, --overwrite",
+        lambda: _refused_unchanged([*run_args(f := user()), "--overwrite"], f, "not a run's"),
+    )
+    row.attempt("--out ''", lambda: _empty_out(bench))
+    row.attempt(
+        "an --out inside another run",
+        lambda: _refused_unchanged(
+            run_args((r := bench.copy("hc1", unfinish=False)) / "logs" / "x"), r, "inside the run"
+        ),
+    )
+    row.attempt(
+        "an --out around another run",
+        lambda: _refused_unchanged(
+            run_args((r := bench.copy("hc1", unfinish=False)).parent), r.parent, "run folders"
+        ),
+    )
+    row.attempt("a start killed before its config.json", lambda: _killed_before_config(bench))
+    row.attempt("a report of nested runs", lambda: _nested_report(bench))
+    row.attempt("c2 eval of a replaced policy", lambda: _eval_replaced(bench))
+    return row
+
+
+# ----------------------------------------------------------------------------- signals
+def _wait_for(path: Path, proc: subprocess.Popen, seconds: float = 120) -> bool:
+    deadline = time.time() + seconds
+    while time.time() < deadline and proc.poll() is None:
+        if path.exists():
+            return True
+        time.sleep(0.005)
+    return False
+
+
+def _signalled(
+    bench: Bench, wait_for: str, signals: tuple[int, ...], expect: str = ""
+) -> tuple[bool, str]:
+    """``c2 run``, ``signals`` sent once ``wait_for`` appears: exit 130 (or 0 where the run had
+    completed), no traceback, no ``.lock``; then the command it prints completes the run."""
+    out = bench.fresh("signal") / "run"
+    proc = c2_process(run_args(out))
+    seen = _wait_for(out / wait_for, proc)
+    for k, signum in enumerate(signals):
+        time.sleep(0.02 if k else 0.0)  # two signals, not one the OS merges
+        proc.send_signal(signum)
+    _, err = proc.communicate(timeout=600)
+    code = proc.returncode
+    ok = code in (0, 130) and "Traceback" not in err and not (out / ".lock").exists()
+    ok = ok and expect in err if seen and code == 130 else ok
+    detail = f"saw {wait_for}: {seen}; exit {code}: {err.strip()[-200:]}"
+    if code == 130:
+        again = run_args(out) + ([] if "run the same command again" in err else ["--resume"])
+        code2, err2 = c2(again)
+        ok = ok and code2 == 0
+        detail += f"; then exit {code2} {err2.strip()[-100:]}"
+    return ok and results(out) == results(bench.reference("hc1")), detail
+
+
+def row_signals(bench: Bench) -> Row:
+    row = Row("signals: Ctrl-C twice, while starting or finishing (issue 49)")
+    INT, TERM = signal.SIGINT, signal.SIGTERM  # noqa: N806
+    cases = {
+        "SIGINT then SIGINT at once": ("episodes.csv", (INT, INT), "twice: stopped at once"),
+        "SIGINT after the lock, before the run": (".lock", (INT,), ""),
+        "SIGTERM after the lock, before the run": (".lock", (TERM,), ""),
+        "SIGTERM while writing the summary": ("best_design.xml", (TERM,), ""),
+        "SIGINT twice while writing the summary": ("best_design.xml", (INT, INT), ""),
+    }
+    for label, (wait_for, signals, expect) in cases.items():
+        row.attempt(label, lambda w=wait_for, s=signals, e=expect: _signalled(bench, w, s, e))
+    return row
+
+
 # ----------------------------------------------------------------------------- main
 ROWS = {
     "bad-designs": row_bad_designs,
@@ -712,6 +918,8 @@ ROWS = {
     "corruption": row_corruption,
     "crafted": row_crafted,
     "leaderboard": row_leaderboard,
+    "hostile-out": row_hostile_out,
+    "signals": row_signals,
 }
 
 
