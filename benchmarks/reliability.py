@@ -429,8 +429,10 @@ def _chunk(action: str) -> Callable[[Path], None]:
 
 def _stray_temps(out: Path) -> None:
     rundir = RunDirectory(out)
-    (rundir.checkpoint.parent / ".half.tmp").write_bytes(b"half a checkpoint")
-    (rundir.root / ".x.tmp").write_bytes(b"half a table")
+    # What a kill between a temp write and its rename leaves (atomic_write_bytes' names).
+    (rundir.checkpoint.parent / ".state.pt.k2j4x9ab.tmp").write_bytes(b"half a checkpoint")
+    (rundir.root / ".summary.json.q0w9e8r7.tmp").write_bytes(b"half a summary")
+    (rundir.policies / ".iteration-001.zip.tmp").write_bytes(b"half a policy")
 
 
 def _no_checkpoints(out: Path) -> None:
