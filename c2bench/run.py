@@ -88,8 +88,10 @@ class CoDesignRun:
             raise ValueError(
                 f"out_dir = {out_dir!r} is empty (an unset variable?): name the run directory"
             )
+        if overwrite and resume:
+            raise ValueError("overwrite (--overwrite) and resume (--resume) exclude each other")
         self.dir = RunDirectory(out_dir)
-        self._overwrite = overwrite and not resume
+        self._overwrite = overwrite
         self._check_presence(resume)
         env = check_config(config)  # before anything is written; the loop takes this env
         self._stack = ExitStack()
@@ -204,7 +206,8 @@ class CoDesignRun:
                 )
             self.dir.restore(self.coverage)
             # A checkpoint written before the hashes were: they start from what it covers.
-            self.coverage.setdefault("sha256", self.dir.table_digests(self.coverage))
+            if "sha256" not in self.coverage:
+                self.coverage["sha256"] = self.dir.table_digests(self.coverage)
             if "policies" not in self.coverage:
                 self.coverage["policies"] = self.dir.policy_digests(self.dir.read_designs())
             self.codesign.load_state_dict(state, self.dir.load_chunks(self.coverage["chunks"]))

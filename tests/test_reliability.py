@@ -403,6 +403,8 @@ def test_overwrite_replaces_only_a_run_of_ours(tmp_path, capsys, reference):
     assert c2_main(cli_args(out, "--overwrite")) == 0
     same_results(out, reference)
     assert RunDirectory(out).identity()["run_id"] != old_id
+    with pytest.raises(ValueError, match="exclude each other"):
+        CoDesignRun(config(), out, resume=True, overwrite=True)
 
 
 def test_a_start_killed_before_its_config_can_be_started_again(tmp_path, monkeypatch, capsys):
