@@ -8,9 +8,11 @@ continues).
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import re
 import shlex
+import signal
 import sys
 from importlib import metadata
 from pathlib import Path
@@ -107,11 +109,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument(
         "--out",
-        type=Path,
         default=None,
-        help="run directory (default: a new runs/ENV-METHOD-seedS-N, N counting up)",
+        help="run directory: a new or empty folder (default: a new runs/ENV-METHOD-seedS-N, "
+        "N counting up)",
     )
     run.add_argument("--resume", action="store_true", help="continue the run in --out")
+    run.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the run in --out (its files only; a folder holding other files is refused)",
+    )
     run.add_argument("--device", default="auto", help="auto, cpu, cuda or cuda:N")
     run.add_argument(
         "--override",
@@ -232,7 +239,40 @@ def _resume_command(args: argparse.Namespace) -> str:
     return shlex.join(["c2", *argv, "--resume"])
 
 
+class _Stopped(BaseException):
+    """SIGINT/SIGTERM while ``c2 run`` starts or ends, outside the run's own handler."""
+
+
+def _stop(signum: int, frame: object) -> None:
+    raise _Stopped(signal.Signals(signum).name)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    """``c2 run``: SIGINT and SIGTERM raise from its first line on (so that the run directory's
+    lock is released and no traceback is printed) and the run's own handler takes over while
+    it runs (:class:`~c2bench.run.CoDesignRun`)."""
+    previous = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _run(args)
+    except _Stopped as stop:
+        from c2bench.rundir import RunDirectory
+
+        named = args.out is not None and str(args.out).strip()
+        rundir = RunDirectory(args.out) if named else None
+        if rundir is not None and rundir.is_complete():
+            where = f"the run had completed: its files are in {args.out}"
+        elif rundir is not None and rundir.exists():
+            where = f"resume with: {_resume_command(args)}"
+        else:
+            where = "it stopped before the run started: run the same command again"
+        print(f"\nc2: interrupted ({stop}); {where}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def _run(args: argparse.Namespace) -> int:
     import torch
 
     import c2envs  # noqa: F401  (registers the C2 envs)
@@ -252,7 +292,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 raise ValueError("--resume needs --out: the run directory to continue")
             args.out = new_run_dir(args.env, args.method, args.seed)
             print(f"c2: run directory {args.out}", file=sys.stderr)
-        run = CoDesignRun(settings, args.out, resume=args.resume, progress=not args.no_progress)
+        elif not str(args.out).strip():
+            raise ValueError(
+                f"--out {str(args.out)!r} is empty (an unset variable?): name the run directory"
+            )
+        args.out = Path(args.out)
+        run = CoDesignRun(
+            settings,
+            args.out,
+            resume=args.resume,
+            progress=not args.no_progress,
+            overwrite=args.overwrite,
+        )
         summary = run.run()
     except RunLockedError as err:
         print(f"c2: error: {err}", file=sys.stderr)
@@ -264,9 +315,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"c2: error: {err}", file=sys.stderr)
         return EXIT_INPUT
     except OSError as err:
-        print(
-            f"c2: error: {err.strerror or err}: {err.filename or ''}".rstrip(": "), file=sys.stderr
-        )
+        message = f"c2: error: {err.strerror or err}: {err.filename or ''}".rstrip(": ")
+        if err.errno in (errno.ENOSPC, errno.EDQUOT) and args.out is not None:
+            from c2bench.rundir import RunDirectory
+
+            again = _resume_command(args) if RunDirectory(args.out).exists() else "the same command"
+            message += f"; free some space, then run {again}"
+        print(message, file=sys.stderr)
         return EXIT_INPUT
     best = summary["best"]
     print(f"\nbest design (iteration {best['iteration']}, eval return {best['eval_return']:.2f}):")

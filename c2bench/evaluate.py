@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -33,7 +34,7 @@ from c2algos.codesign.loop import eval_seeds
 from c2algos.codesign.trainer import rollout
 from c2bench.registries import check_env_id, registered_method
 from c2bench.run_settings import RunSettings
-from c2bench.rundir import RunDataError, RunDirectory
+from c2bench.rundir import RunDataError, RunDirectory, file_sha256
 from c2bench.video import DEFAULT_EVERY, DEFAULT_SIZE, VideoWriter
 
 POLICY_WEIGHTS = "policy.pth"  # the member of an SB3 zip that holds the policy's state dict
@@ -71,6 +72,9 @@ def load_policy(
     Raises:
         RunDataError: the record names another policy class than the method's learner, or
             the zip is missing, not an SB3 zip, or holds no weights that fit that learner.
+
+    Warns (``UserWarning``) when the zip is not the one the run saved: its SHA-256 differs
+    from the one ``summary.json`` (or, for an unfinished run, the checkpoint) records.
     """
     spec = registered_method(config.method)
     model = LEARNERS[spec.individual](env, config, "cpu")
@@ -85,6 +89,15 @@ def load_policy(
             f"{learner.__qualname__}); c2 eval builds policies from the method registry only"
         )
     path = rundir.policy_path(record["iteration"])
+    name = str(path.relative_to(rundir.root))
+    recorded_sha = rundir.recorded_policy_digests().get(name)
+    if recorded_sha is not None and path.is_file() and file_sha256(path) != recorded_sha:
+        warnings.warn(
+            f"{path}: not the policy the run saved (its SHA-256 differs from the one the run "
+            "recorded): its returns are not the run's",
+            UserWarning,
+            stacklevel=2,
+        )
     try:
         with zipfile.ZipFile(path) as archive:
             data = archive.read(POLICY_WEIGHTS)

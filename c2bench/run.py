@@ -5,13 +5,17 @@ episode (its transitions, its table row, a checkpoint) and design iteration, and
 restores exactly what the newest good checkpoint covers, after checking everything it relies
 on (a refused resume changes nothing; a refused start leaves no files). SIGINT and SIGTERM
 stop the run at the next safe point (after the episode's checkpoint) and raise
-:class:`Interrupted`.
+:class:`Interrupted`; the first one says so at once on stderr, and a second one stops the run
+at once, wherever it is: the checkpoint protocol survives a kill at any point, so the last
+completed checkpoint stays the one a resume continues from. During :meth:`CoDesignRun._finish`
+(the plots and ``summary.json``, after the last checkpoint) a first signal lets it complete.
 """
 
 from __future__ import annotations
 
 import shutil
 import signal
+import sys
 import time
 import warnings
 from contextlib import ExitStack
@@ -26,11 +30,22 @@ from c2algos.codesign.trainer import Chunk
 from c2bench.history import add_design, rebuild_history
 from c2bench.run_plots import plot_beta, plot_designs
 from c2bench.run_settings import RunSettings
-from c2bench.rundir import RunDataError, RunDirectory
+from c2bench.rundir import (
+    RunDataError,
+    RunDirectory,
+    chain_sha256,
+    file_sha256,
+    is_run_folder,
+)
 
 
 class Interrupted(Exception):
     """The run stopped on a signal after checkpointing; ``--resume`` continues it."""
+
+
+class _StopNow(BaseException):
+    """A second SIGINT/SIGTERM: raised by the handler wherever the run is (a BaseException,
+    so that no ``except Exception`` on the way swallows it)."""
 
 
 class CoDesignRun:
@@ -42,11 +57,16 @@ class CoDesignRun:
         out_dir: the run directory.
         resume: continue the run already in ``out_dir``.
         progress: show a progress bar.
+        overwrite: a fresh start may replace the run already in ``out_dir`` (its files only;
+            refused where the folder holds anything else).
 
     Raises:
-        ValueError: invalid config, env, designs or device (nothing is written), or
-            ``out_dir`` holds another run's config.
-        FileExistsError: ``out_dir`` holds a run and ``resume`` is false.
+        ValueError: invalid config, env, designs or device (nothing is written),
+            ``out_dir`` is an empty string, holds another run's config, or lies inside
+            another run's folder.
+        FileExistsError: a fresh start (``resume`` false) into a folder that holds a run
+            (without ``overwrite``) or anything a run does not write: a fresh run starts only
+            in a new or empty folder, or one holding only a run's own files.
         FileNotFoundError: ``resume`` without a run in ``out_dir``.
         RunLockedError: another process runs ``out_dir``.
         RunDataError: the directory is damaged beyond what a checkpoint can restore, its
@@ -60,10 +80,18 @@ class CoDesignRun:
         out_dir: Path | str,
         resume: bool = False,
         progress: bool = True,
+        overwrite: bool = False,
     ) -> None:
         self.settings = RunSettings.of(config)
         config = self.settings.config
+        if isinstance(out_dir, str) and not out_dir.strip():
+            raise ValueError(
+                f"out_dir = {out_dir!r} is empty (an unset variable?): name the run directory"
+            )
+        if overwrite and resume:
+            raise ValueError("overwrite (--overwrite) and resume (--resume) exclude each other")
         self.dir = RunDirectory(out_dir)
+        self._overwrite = overwrite
         self._check_presence(resume)
         env = check_config(config)  # before anything is written; the loop takes this env
         self._stack = ExitStack()
@@ -77,6 +105,7 @@ class CoDesignRun:
         self.config = config
         self.show_progress = progress
         self._stop_signal: int | None = None
+        self._stopping = self._finishing = False
         self._refused = False
         self.checkpoint_s = 0.0
         self._bar = None
@@ -89,12 +118,40 @@ class CoDesignRun:
             raise
 
     def _check_presence(self, resume: bool) -> None:
+        root = self.dir.root
+        if root.exists() and not root.is_dir():
+            raise FileExistsError(f"{root} is a file, not a folder: choose another --out")
         if resume and not self.dir.exists():
-            raise FileNotFoundError(f"{self.dir.root} holds no run to resume (no config.json)")
-        if not resume and self.dir.exists():
+            hint = ""
+            if root.is_dir() and not self.dir.foreign_entries():
+                hint = (
+                    "; it holds only what a start stopped before writing config.json left "
+                    "behind: start the run there again without --resume"
+                )
+            raise FileNotFoundError(f"{root} holds no run to resume (no config.json){hint}")
+        if resume:
+            return
+        outer = next((p for p in root.resolve().parents if is_run_folder(p)), None)
+        if outer is not None:
+            raise ValueError(
+                f"{root} is inside the run folder {outer}: a run folder holds one run (and "
+                "c2 bench report reads it as one): choose an --out outside it"
+            )
+        if self.dir.exists() and not self._overwrite:
             raise FileExistsError(
-                f"{self.dir.root} already holds a run; pass --resume to continue it "
-                "or choose another --out"
+                f"{root} already holds a run; pass --resume to continue it, --overwrite to "
+                "replace it, or choose another --out"
+            )
+        foreign = self.dir.foreign_entries()
+        if foreign:
+            names = [f"{p}/" if (root / p).is_dir() else str(p) for p in foreign]
+            runs = [str(p) for p in foreign if is_run_folder(root / p)]
+            shown = ", ".join(names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+            what = f" (the run folders {', '.join(runs)})" if runs else ""
+            raise FileExistsError(
+                f"{root} holds files that are not a run's ({shown}){what}; a run starts only "
+                "in a new or empty folder, and never deletes what it did not write: choose "
+                "another --out"
             )
 
     def _remove_if_refused(self) -> None:
@@ -110,10 +167,16 @@ class CoDesignRun:
         self.dir.check_contained()
         # Every check reads only; the directory changes after the last one passed.
         loaded = self._verified_checkpoint() if resume else None
+        if not resume and self._overwrite and self.dir.exists():
+            self.dir.remove_run()  # checked above: the folder holds the run's files only
         if loaded is None:  # nothing to resume from: forget any partial results first
             # A fresh run never continues a checkpoint: one left in a directory without a
             # config.json (deleted, or written by a dying process) belongs to an unknown run.
             self.dir.start_over()
+        else:  # a torn last line (a write cut short) would make every resume fail
+            repaired = self.dir.repair_study()
+            if repaired:
+                warnings.warn(repaired, stacklevel=3)
         self.codesign = CoDesign(
             self.config,
             env=self._env,
@@ -125,6 +188,8 @@ class CoDesignRun:
             self.dir.create(self.settings.to_dict(), torch_threads=torch.get_num_threads())
         if loaded is None:
             self.coverage: dict[str, Any] = {"design_rows": 0, "episode_rows": 0, "chunks": {}}
+            self.coverage["sha256"] = self.dir.table_digests(self.coverage)  # of no lines
+            self.coverage["policies"] = {}
             self._checkpoint()
         else:
             state, self.coverage, warning = loaded
@@ -140,6 +205,11 @@ class CoDesignRun:
                     stacklevel=2,
                 )
             self.dir.restore(self.coverage)
+            # A checkpoint written before the hashes were: they start from what it covers.
+            if "sha256" not in self.coverage:
+                self.coverage["sha256"] = self.dir.table_digests(self.coverage)
+            if "policies" not in self.coverage:
+                self.coverage["policies"] = self.dir.policy_digests(self.dir.read_designs())
             self.codesign.load_state_dict(state, self.dir.load_chunks(self.coverage["chunks"]))
             best = self.codesign.progress.best
             if best is not None:
@@ -149,17 +219,22 @@ class CoDesignRun:
             name: (float(lo), float(hi))
             for name, lo, hi in zip(self.codesign.names, space.low, space.high, strict=True)
         }
-        self.history = rebuild_history(
-            self.dir.study_storage(),
-            {
-                "env_id": cfg.env_id,
-                "method": cfg.method,
-                "seed": cfg.seed,
-                "profile": self.settings.profile,
-            },
-            self.bounds,
-            self.dir.read_designs(),
-        )
+        identity = {
+            "env_id": cfg.env_id,
+            "method": cfg.method,
+            "seed": cfg.seed,
+            "profile": self.settings.profile,
+        }
+        designs = self.dir.read_designs()
+        try:
+            self.history = rebuild_history(self.dir.study_storage(), identity, self.bounds, designs)
+        except RunDataError:
+            raise
+        except Exception as err:  # noqa: BLE001 - Optuna reading a damaged journal
+            raise RunDataError(
+                f"{self.dir.study}: unreadable ({type(err).__name__}: {err}); it holds only "
+                "the studies for optuna-dashboard: move it away and start again"
+            ) from None
 
     def _verified_checkpoint(self) -> tuple[dict[str, Any], dict[str, Any], str | None] | None:
         """The checkpoint to resume from, with every check done and nothing changed yet: the
@@ -205,7 +280,7 @@ class CoDesignRun:
     def on_episode(self, row: dict[str, Any], chunk: Chunk) -> None:
         name = self.dir.chunk_path(row["iteration"], row["episode"]).name
         self.coverage["chunks"][name] = self.dir.save_chunk(row["iteration"], row["episode"], chunk)
-        self.dir.append_episode(row)
+        self._chain(self.dir.episodes, self.dir.append_episode(row))
         self.coverage["episode_rows"] += 1
         self._checkpoint()
         if self._bar is not None:
@@ -218,7 +293,8 @@ class CoDesignRun:
             record["iteration"], self.codesign.trainer.individual.save, is_best
         )
         record["policy_class"] = _qualified_name(type(self.codesign.trainer.individual))
-        self.dir.append_design(record)
+        self.coverage["policies"][record["policy"]] = file_sha256(self.dir.root / record["policy"])
+        self._chain(self.dir.designs, self.dir.append_design(record))
         self.coverage["design_rows"] += 1
         add_design(self.history, self.bounds, record)
         self._checkpoint()
@@ -236,7 +312,12 @@ class CoDesignRun:
 
     def on_probe(self, record: dict[str, Any]) -> None:
         # Before its design row: a resume truncates probe.jsonl to the rows designs.jsonl has.
-        self.dir.append_probe(record)
+        self._chain(self.dir.probe, self.dir.append_probe(record))
+
+    def _chain(self, table: Path, lines: list[str]) -> None:
+        """Grow the table's hash in the coverage by the lines just appended."""
+        digests = self.coverage["sha256"]
+        digests[table.name] = chain_sha256(lines, digests[table.name])
 
     def should_stop(self) -> bool:
         return self._stop_signal is not None
@@ -248,13 +329,31 @@ class CoDesignRun:
 
     # ------------------------------------------------------------------ running
     def _on_signal(self, signum: int, frame: Any) -> None:
-        self._stop_signal = signum
+        if self._stopping:
+            return  # stopping already: the cleanup on the way out is not interrupted
+        name = signal.Signals(signum).name
+        if self._stop_signal is None:
+            self._stop_signal = signum
+            what = (
+                "writing the summary"
+                if self._finishing
+                else "finishing this episode, then saving a checkpoint"
+            )
+            print(
+                f"\nc2: {name}: {what}; Ctrl-C again to stop now, from the last checkpoint",
+                file=sys.stderr,
+                flush=True,
+            )
+            return
+        self._stopping = True
+        raise _StopNow(name)
 
     def run(self) -> dict[str, Any]:
         """Run (or continue) to the end and return the summary.
 
         Raises:
-            Interrupted: SIGINT or SIGTERM arrived; the run stopped at a checkpoint.
+            Interrupted: SIGINT or SIGTERM arrived; the run stopped at a checkpoint (the
+                first signal: after the episode's; a second: at once, from the last one).
         """
         from tqdm.auto import tqdm
 
@@ -270,13 +369,21 @@ class CoDesignRun:
                     unit="ep",
                 ) as self._bar:
                     finished = self.codesign.run(self)
+                self._bar = None
+                if not finished:
+                    raise Interrupted(signal.Signals(self._stop_signal).name)
+                self._finishing = True  # a first signal now lets the summary be written
+                return self._finish()
+            except _StopNow as stop:
+                self._stopping = True
+                raise Interrupted(
+                    f"{stop}, twice: stopped at once, from the last checkpoint"
+                ) from None
             finally:
+                self._stopping = True
                 self._bar = None
                 for s, handler in previous.items():
                     signal.signal(s, handler)
-            if not finished:
-                raise Interrupted(signal.Signals(self._stop_signal).name)
-            return self._finish()
 
     def _finish(self) -> dict[str, Any]:
         codesign, best = self.codesign, self.codesign.progress.best
@@ -302,6 +409,7 @@ class CoDesignRun:
             "policy_class": _qualified_name(type(codesign.trainer.individual)),
             "best_policy": self.dir.best_policy.name,
             "env_steps": codesign.progress.env_steps,
+            "integrity": self.dir.integrity(self.coverage),
         }
         self.dir.write_summary(summary)
         return summary
@@ -343,6 +451,7 @@ def run_codesign(
     out_dir: Path | str,
     resume: bool = False,
     progress: bool = True,
+    overwrite: bool = False,
     threads: int | None = 1,
 ) -> dict[str, Any]:
     """Run a co-design experiment to completion in ``out_dir``; see :class:`CoDesignRun`.
@@ -351,7 +460,8 @@ def run_codesign(
     from c2bench.threads import torch_threads
 
     with torch_threads(threads):
-        return CoDesignRun(config, out_dir, resume=resume, progress=progress).run()
+        run = CoDesignRun(config, out_dir, resume=resume, progress=progress, overwrite=overwrite)
+        return run.run()
 
 
 __all__ = ["CoDesignRun", "Interrupted", "RunDataError", "run_codesign"]

@@ -22,7 +22,8 @@
 ``probe.jsonl``                   the surrogate probe (option ``probe_designs``): one JSON object
                                   per design iteration, the probe designs' surrogate scores and
                                   zero-shot returns of the population policy
-``summary.json``                  written last: ``status: complete`` and the best design
+``summary.json``                  written last: ``status: complete``, the best design and the
+                                  tables' and policies' hashes (``integrity``)
 ``bench.log``                     a sweep's (``c2 bench run``) stdout and stderr of this run
 ``.lock``                         held (``flock``) by the process that runs the directory;
                                   removed when it ends
@@ -61,7 +62,6 @@ import json
 import math
 import os
 import re
-import shutil
 import tempfile
 import uuid
 from collections.abc import Callable, Iterator
@@ -80,6 +80,26 @@ IDENTITY_KEYS = ("env_id", "method", "seed", "config_sha256", "run_id")
 _NAMED_KEYS, LAUNCH_KEYS = ("env_id", "method", "seed"), ("device",)
 BENCH_LOG = "bench.log"  # written by the sweep runner, beside the run's own files
 _CHUNK_NAME = re.compile(r"it(\d{4})_ep(\d{5})\.npz")
+# What a run writes, by folder: nothing else in a run directory is ever deleted, and a fresh
+# run starts only in a folder that holds nothing else (see RunDirectory.foreign_entries).
+RUN_FILES = (
+    "config.json",
+    "identity.json",
+    "designs.jsonl",
+    "episodes.csv",
+    "optuna.journal",
+    "best_individual.zip",
+    "probe.jsonl",
+    "summary.json",
+    BENCH_LOG,
+    ".lock",
+)
+RUN_FOLDERS = ("checkpoints", "policies", "logs")
+_RUN_FILE_PATTERN = re.compile(r"best_design\.[A-Za-z0-9]+|[A-Za-z0-9_.-]+\.png")
+_CHECKPOINT_FILES = ("state.pt", "state.pt.sha256", "state.prev.pt", "state.prev.pt.sha256")
+_POLICY_NAME = re.compile(r"iteration-\d{3,}\.zip")
+_SESSION_NAME = re.compile(r"session-\d+")
+_TEMP_RANDOM = re.compile(r"[A-Za-z0-9_]+")  # tempfile.mkstemp's random part
 
 
 class RunDataError(ValueError):
@@ -97,12 +117,24 @@ def _umask() -> int:
     return mask
 
 
+@contextmanager
+def naming(path: Path | str) -> Iterator[None]:
+    """An ``OSError`` without a file name (a write or fsync on a full disk) re-raised naming
+    ``path``, so that the one-line error says which file could not be written."""
+    try:
+        yield
+    except OSError as err:
+        if err.filename is not None or err.errno is None:
+            raise
+        raise OSError(err.errno, err.strerror or str(err), str(path)) from err
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` through a temp file + rename (normal permissions: 0666 minus umask)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "wb") as f:
+        with naming(path), os.fdopen(fd, "wb") as f:
             os.fchmod(f.fileno(), 0o666 & ~_umask())
             f.write(data)
             f.flush()
@@ -119,6 +151,52 @@ def atomic_write_text(path: Path, text: str) -> None:
 
 def _sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
+
+
+def chain_sha256(lines: list[str], digest: str = "") -> str:
+    """The SHA-256 chained over ``lines`` (each without its line end), from ``digest``: a
+    table's hash grows one append at a time (``chain_sha256([line], previous)``), and equals
+    the chain over the whole table read back. ``""`` for no lines."""
+    for line in lines:
+        digest = _sha256(f"{digest}\n{line}".encode())
+    return digest
+
+
+def file_sha256(path: Path | str) -> str:
+    """The SHA-256 of a file's bytes."""
+    return _sha256(Path(path).read_bytes())
+
+
+def temp_of(name: str) -> tuple[str, ...]:
+    """The file names whose temp file (``atomic_write_bytes``'s ``.NAME.XXXXXXXX.tmp``, a
+    policy's ``.NAME.tmp``) ``name`` may be; ``()`` for a name that is no temp file."""
+    if not (name.startswith(".") and name.endswith(".tmp")) or len(name) < 6:
+        return ()
+    inner = name[1:-4]
+    stem, _, random_part = inner.rpartition(".")
+    return (inner, stem) if stem and _TEMP_RANDOM.fullmatch(random_part) else (inner,)
+
+
+def _owned(name: str, is_dir: bool, files: Callable[[str], bool], folders: tuple[str, ...]) -> bool:
+    if is_dir:
+        return name in folders
+    return files(name) or any(files(n) for n in temp_of(name))
+
+
+def is_run_folder(path: Path | str) -> bool:
+    """Whether ``path`` holds a run of ours: an ``identity.json``, or a ``config.json`` that is
+    a JSON object naming an ``env_id`` and a ``method`` (read only when under 1 MB)."""
+    path = Path(path)
+    if (path / "identity.json").is_file():
+        return True
+    config = path / "config.json"
+    try:
+        if not config.is_file() or config.stat().st_size > 2**20:
+            return False
+        value = json.loads(config.read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    return isinstance(value, dict) and "env_id" in value and "method" in value
 
 
 def _settings(config: dict[str, Any]) -> dict[str, Any]:
@@ -235,7 +313,13 @@ class RunDirectory:
         from optuna.storages import JournalStorage
         from optuna.storages.journal import JournalFileBackend
 
-        return JournalStorage(JournalFileBackend(str(self._inside(self.study))))
+        try:
+            return JournalStorage(JournalFileBackend(str(self._inside(self.study))))
+        except Exception as err:  # noqa: BLE001 - Optuna reading a damaged journal
+            raise RunDataError(
+                f"{self.study}: unreadable ({type(err).__name__}: {err}); it holds only the "
+                "studies for optuna-dashboard: move it away and start again"
+            ) from None
 
     def log_dir(self) -> Path:
         """A fresh ``logs/session-K`` per launch (SB3's CSV writer truncates existing files)."""
@@ -281,9 +365,39 @@ class RunDirectory:
             path.unlink(missing_ok=True)  # while still held: no other process uses it yet
             os.close(fd)  # releases the lock
 
+    def _own_entries(self) -> Iterator[tuple[Path, bool]]:
+        """``(path, ours)`` of every entry of the run directory and of the run's own folders
+        (``logs/``' sessions are not entered: SB3 writes them, and they are never deleted)."""
+        top = lambda n: n in RUN_FILES or _RUN_FILE_PATTERN.fullmatch(n) is not None  # noqa: E731
+        layout: list[tuple[Path, Callable[[str], bool], tuple[str, ...]]] = [
+            (self.root, top, RUN_FOLDERS),
+            (self.root / "checkpoints", _CHECKPOINT_FILES.__contains__, ("episodes",)),
+            (self.chunks, lambda n: _CHUNK_NAME.fullmatch(n) is not None, ()),
+            (self.policies, lambda n: _POLICY_NAME.fullmatch(n) is not None, ()),
+            (self.logs, lambda n: False, ()),
+        ]
+        for folder, files, folders in layout:
+            if folder != self.root and (folder.is_symlink() or not folder.is_dir()):
+                continue
+            if folder == self.logs:
+                folders = tuple(
+                    e.name for e in os.scandir(folder) if _SESSION_NAME.fullmatch(e.name)
+                )
+            for entry in sorted(os.scandir(folder), key=lambda e: e.name):
+                is_dir = entry.is_dir(follow_symlinks=False)
+                yield Path(entry.path), _owned(entry.name, is_dir, files, folders)
+
+    def foreign_entries(self) -> list[Path]:
+        """The files and folders here that no run writes (the user's), relative to the run
+        directory; ``[]`` for a folder that does not exist."""
+        if not self.root.is_dir():
+            return []
+        return [p.relative_to(self.root) for p, ours in self._own_entries() if not ours]
+
     def remove_stray_temps(self) -> list[Path]:
-        """Delete temp files left by a kill between a temp write and its rename."""
-        stray = [p for p in self.root.rglob(".*.tmp") if p.is_file()]
+        """Delete the temp files of the run's own files left by a kill between a temp write
+        and its rename (nothing else: another temp file here is not the run's)."""
+        stray = [p for p, ours in self._own_entries() if ours and temp_of(p.name) and p.is_file()]
         for path in stray:
             self._inside(path).unlink()
         return stray
@@ -406,11 +520,12 @@ class RunDirectory:
         return value
 
     # ------------------------------------------------------------------ tables
-    def _append_line(self, path: Path, line: str) -> None:
-        with self._inside(path).open("a", newline="") as f:
+    def _append_line(self, path: Path, line: str) -> list[str]:
+        with naming(path), self._inside(path).open("a", newline="") as f:
             f.write(line + "\n")
             f.flush()
             os.fsync(f.fileno())
+        return [line]
 
     def _lines(self, path: Path) -> list[str]:
         """The file's lines (without their ends); ``[]`` when it does not exist."""
@@ -421,8 +536,9 @@ class RunDirectory:
         except (OSError, UnicodeDecodeError) as err:
             raise RunDataError(f"{path}: unreadable ({err})") from None
 
-    def append_design(self, record: dict[str, Any]) -> None:
-        self._append_line(self.designs, json.dumps(record))
+    def append_design(self, record: dict[str, Any]) -> list[str]:
+        """Append one design record; returns the line written (for :func:`chain_sha256`)."""
+        return self._append_line(self.designs, json.dumps(record))
 
     def read_designs(self) -> list[dict[str, Any]]:
         """Every design record, checked: one JSON object per line with consecutive
@@ -450,9 +566,10 @@ class RunDirectory:
             records.append(record)
         return records
 
-    def append_probe(self, record: dict[str, Any]) -> None:
-        """Append one design iteration's probe record (see :func:`read_probe`)."""
-        self._append_line(self.probe, json.dumps(record))
+    def append_probe(self, record: dict[str, Any]) -> list[str]:
+        """Append one design iteration's probe record (see :func:`read_probe`); returns the
+        line written."""
+        return self._append_line(self.probe, json.dumps(record))
 
     def read_probe(self) -> list[dict[str, Any]]:
         """The surrogate probe's records, one per design iteration, in order: each
@@ -476,13 +593,18 @@ class RunDirectory:
             records.append(record)
         return records
 
-    def append_episode(self, row: dict[str, Any]) -> None:
+    def append_episode(self, row: dict[str, Any]) -> list[str]:
+        """Append one training-episode row (and the header, to a new table); returns the
+        lines written."""
         new = not self._inside(self.episodes).exists()
-        with self.episodes.open("a", newline="") as f:
-            writer = csv.writer(f, lineterminator="\n")
-            if new:
-                writer.writerow(EPISODE_COLUMNS)
-            writer.writerow(["" if row.get(c) is None else row[c] for c in EPISODE_COLUMNS])
+        text = io.StringIO()
+        writer = csv.writer(text, lineterminator="\n")
+        if new:
+            writer.writerow(EPISODE_COLUMNS)
+        writer.writerow(["" if row.get(c) is None else row[c] for c in EPISODE_COLUMNS])
+        with naming(self.episodes), self.episodes.open("a", newline="") as f:
+            f.write(text.getvalue())
+        return text.getvalue().splitlines()
 
     def read_episodes(self) -> list[dict[str, Any]]:
         """Every training-episode row, typed; ``RunDataError`` for a malformed row."""
@@ -533,7 +655,8 @@ class RunDirectory:
         policy = self.policy_path(iteration)
         policy.parent.mkdir(exist_ok=True)
         tmp = policy.with_name(f".{policy.name}.tmp")
-        save(tmp)
+        with naming(policy):
+            save(tmp)
         tmp.replace(policy)
         if best:
             atomic_write_bytes(self._inside(self.best_policy), policy.read_bytes())
@@ -557,7 +680,7 @@ class RunDirectory:
     def remove_stale_chunks(self, manifest: dict[str, str]) -> None:
         """Delete the chunks a checkpoint does not cover (written after it)."""
         for path in self._inside(self.chunks).glob("it*_ep*.npz"):
-            if path.name not in manifest:
+            if _CHUNK_NAME.fullmatch(path.name) and path.name not in manifest:
                 self._inside(path).unlink()
 
     def _chunk_bytes(self, name: str, digest: str) -> bytes:
@@ -656,8 +779,9 @@ class RunDirectory:
 
     def verify_coverage(self, coverage: dict[str, Any]) -> None:
         """Check, reading only, everything :meth:`restore` and a resumed run rely on: the
-        covered lines of the tables parse, every covered chunk is there with its SHA-256, and
-        every covered design row's policy file exists (it cannot be recreated).
+        covered lines of the tables parse and have the SHA-256 the checkpoint recorded, every
+        covered chunk is there with its SHA-256, and every covered design row's policy file
+        exists (it cannot be recreated) with its recorded SHA-256.
 
         Raises:
             RunDataError: naming the first file that fails.
@@ -677,8 +801,140 @@ class RunDirectory:
                     f"{policy}: missing (the policy of {self.designs.name} line {n}); it "
                     "cannot be recreated: restore it, or start the run again in another folder"
                 )
+        self._check_digests(coverage, designs)
         for name in sorted(coverage["chunks"]):
             self._chunk_bytes(name, coverage["chunks"][name])
+
+    def repair_study(self) -> str | None:
+        """Cut ``optuna.journal`` after its last whole line that parses (a write cut short,
+        by a full disk or a kill, leaves half a line that Optuna cannot read, and its next
+        append would glue a record onto it); returns what was dropped, or ``None``. The
+        journal is derived data: the searches' studies, for optuna-dashboard, and the history
+        study, rebuilt from ``designs.jsonl`` on every start; nothing a run computes reads it."""
+        if not self._inside(self.study).is_file():
+            return None
+        data = self.study.read_bytes()
+        keep = 0
+        for line in data.splitlines(keepends=True):
+            try:
+                whole = line.endswith(b"\n") and isinstance(json.loads(line), dict)
+            except ValueError:
+                whole = False
+            if not whole:
+                break
+            keep += len(line)
+        if keep == len(data):
+            return None
+        dropped = data[keep:].count(b"\n") + (not data.endswith(b"\n"))
+        atomic_write_bytes(self.study, data[:keep])
+        return (
+            f"{self.study}: dropped {len(data) - keep} bytes ({dropped} line(s)) from the first "
+            "torn or malformed line on (a write cut short); the studies before it are kept"
+        )
+
+    def _covered(self, coverage: dict[str, Any]) -> dict[Path, int]:
+        """How many lines of each table a checkpoint covers (``episodes.csv``: its header
+        too; ``probe.jsonl``: a line per design row where the run has one)."""
+        rows, episode_rows = coverage["design_rows"], coverage["episode_rows"]
+        return {
+            self.designs: rows,
+            self.episodes: episode_rows + 1 if episode_rows else 0,
+            self.probe: rows if self.probe.exists() else 0,
+        }
+
+    def table_digests(self, coverage: dict[str, Any]) -> dict[str, str]:
+        """The :func:`chain_sha256` of the lines ``coverage`` covers, per table file name:
+        what a checkpoint records (``coverage["sha256"]``), and checks on resume."""
+        return {
+            path.name: chain_sha256(self._covered_lines(path, keep))
+            for path, keep in self._covered(coverage).items()
+        }
+
+    def policy_digests(self, records: list[dict[str, Any]]) -> dict[str, str]:
+        """The SHA-256 of each record's policy file, by its path in the run directory."""
+        digests = {}
+        for record in records:
+            policy = self.policy_path(record["iteration"])
+            digests[str(policy.relative_to(self.root))] = file_sha256(policy)
+        return digests
+
+    def _check_digests(self, coverage: dict[str, Any], designs: list[dict[str, Any]]) -> None:
+        """The covered lines and policies against the SHA-256 the checkpoint recorded (a
+        checkpoint written before they were recorded has none, and is not checked)."""
+        recorded = coverage.get("sha256")
+        if isinstance(recorded, dict):
+            for path, keep in self._covered(coverage).items():
+                digest = chain_sha256(self._covered_lines(path, keep))
+                if recorded.get(path.name, "") != digest:
+                    raise RunDataError(
+                        f"{path}: its first {keep} lines, which the checkpoint covers, are not "
+                        "the lines the run wrote (their SHA-256 differs): restore the file, or "
+                        "start the run again in another folder; nothing was changed"
+                    )
+        policies = coverage.get("policies")
+        if isinstance(policies, dict):
+            for name, digest in self.policy_digests(designs).items():
+                if name in policies and policies[name] != digest:
+                    raise RunDataError(
+                        f"{self.root / name}: not the policy the run saved (its SHA-256 "
+                        "differs from the checkpoint's): restore it, or start the run again "
+                        "in another folder; nothing was changed"
+                    )
+
+    def integrity(self, coverage: dict[str, Any]) -> dict[str, Any]:
+        """What ``summary.json`` records of a finished run's files (``integrity``): each
+        table's line count and :func:`chain_sha256`, each policy's SHA-256."""
+        record: dict[str, Any] = {
+            path.name: {"lines": keep, "sha256": coverage["sha256"][path.name]}
+            for path, keep in self._covered(coverage).items()
+        }
+        record["policies"] = dict(coverage["policies"])
+        return record
+
+    def integrity_problems(self, integrity: Any) -> list[tuple[Path, str]]:
+        """Every file that differs from what ``summary.json``'s ``integrity`` records: a
+        table whose lines or line count differ, a policy missing or changed."""
+        if not isinstance(integrity, dict) or not isinstance(integrity.get("policies"), dict):
+            return [(self.summary, "its integrity record is malformed")]
+        problems = []
+        for path in (self.designs, self.episodes, self.probe):
+            spec = integrity.get(path.name)
+            if not isinstance(spec, dict) or not isinstance(spec.get("lines"), int):
+                problems.append((self.summary, f"its integrity record of {path.name} is malformed"))
+                continue
+            lines = self._lines(path)
+            if len(lines) != spec["lines"]:
+                problems.append((path, f"{len(lines)} lines, summary.json records {spec['lines']}"))
+            elif chain_sha256(lines) != spec.get("sha256"):
+                problems.append(
+                    (path, "its lines are not the ones the run wrote (their SHA-256 differs "
+                     "from summary.json's)")
+                )  # fmt: skip
+        for name, digest in sorted(integrity["policies"].items()):
+            path = self._inside(self.root / str(name))
+            if not path.is_file():
+                problems.append((path, "missing (summary.json records its SHA-256)"))
+            elif file_sha256(path) != digest:
+                problems.append(
+                    (path, "not the policy the run saved (its SHA-256 differs from "
+                     "summary.json's)")
+                )  # fmt: skip
+        return problems
+
+    def recorded_policy_digests(self) -> dict[str, str]:
+        """The SHA-256 of each policy as the run recorded it: ``summary.json``'s, else the
+        newest checkpoint's (``{}`` for a run made before they were recorded, or without a
+        checkpoint that loads)."""
+        summary = self.read_summary()
+        if summary is not None and isinstance(summary.get("integrity"), dict):
+            policies = summary["integrity"].get("policies")
+            return dict(policies) if isinstance(policies, dict) else {}
+        try:
+            loaded = self.load_checkpoint()
+        except RunDataError:
+            return {}
+        policies = loaded[1].get("policies") if loaded else None
+        return dict(policies) if isinstance(policies, dict) else {}
 
     def restore(self, coverage: dict[str, Any]) -> None:
         """Bring the directory back to what a verified checkpoint covers: finish a cut
@@ -694,7 +950,8 @@ class RunDirectory:
         self.remove_stale_chunks(coverage["chunks"])
 
     def start_over(self) -> None:
-        """Forget every result of a run that has no checkpoint yet (its config stays)."""
+        """Forget every result of a run that has no checkpoint yet (its config stays): delete
+        the run's own files, never another file (see :meth:`foreign_entries`)."""
         self.remove_stray_temps()
         for path in (
             self.designs,
@@ -705,9 +962,31 @@ class RunDirectory:
             self.summary,
         ):
             self._inside(path).unlink(missing_ok=True)
-        for folder in (self.root / "checkpoints", self.policies):
-            if self._inside(folder).exists():
-                shutil.rmtree(folder)
+        self._remove_own_folders()
+
+    def remove_run(self) -> None:
+        """Delete every file a run wrote here but ``bench.log``, ``logs/`` and the held
+        ``.lock`` (``c2 run --overwrite``); the user's files stay."""
+        self.start_over()
+        for path, ours in list(self._own_entries()):
+            kept = path.name in (BENCH_LOG, ".lock") or _is_folder(path)
+            if ours and path.parent == self.root and not kept:
+                self._inside(path).unlink()
+        self._identity = None
+
+    def _remove_own_folders(self) -> None:
+        """Delete the checkpoints, chunks and policies (their own files only), then the folders
+        left empty."""
+        for path, ours in list(self._own_entries()):
+            if ours and path.parent not in (self.root, self.logs) and not _is_folder(path):
+                self._inside(path).unlink()
+        for folder in (self.chunks, self.root / "checkpoints", self.policies):
+            if folder.is_dir() and not folder.is_symlink() and not any(folder.iterdir()):
+                self._inside(folder).rmdir()
+
+
+def _is_folder(path: Path) -> bool:
+    return path.is_dir() and not path.is_symlink()
 
 
 def _short(value: Any) -> str:
