@@ -21,10 +21,10 @@ Rows (each case holds when the outcome below is seen):
   changes.
 * leaderboard: inconsistent run directories beside a good one: each is listed under "Problems"
   with its path and ``--strict`` fails (single-field edits of a table value or a replaced
-  policy among them: ``tampered``, by the hashes ``summary.json`` records).
+  policy among them: ``tampered``, by the hashes the run's summary records).
 * hostile ``--out`` (issue 49): a folder of the user's (with names a run also writes and temp
   files of its own), ``--out ""``, an ``--out`` inside or around another run, a folder a start
-  killed before its ``config.json`` left: refused with one line and nothing of the user's
+  killed before its config was written: refused with one line and nothing of the user's
   changed, or started as written; a report of nested runs reads them all; ``c2 eval`` of a
   replaced policy warns.
 * signals (issue 49): SIGINT then SIGINT at once (stops at once, resumes to the uninterrupted
@@ -430,8 +430,9 @@ def _chunk(action: str) -> Callable[[Path], None]:
 def _stray_temps(out: Path) -> None:
     rundir = RunDirectory(out)
     # What a kill between a temp write and its rename leaves (atomic_write_bytes' names).
-    (rundir.checkpoint.parent / ".state.pt.k2j4x9ab.tmp").write_bytes(b"half a checkpoint")
-    (rundir.root / ".summary.json.q0w9e8r7.tmp").write_bytes(b"half a summary")
+    checkpoint, summary = rundir.checkpoint, rundir.summary
+    (checkpoint.parent / f".{checkpoint.name}.k2j4x9ab.tmp").write_bytes(b"half a checkpoint")
+    (rundir.root / f".{summary.name}.q0w9e8r7.tmp").write_bytes(b"half a summary")
     (rundir.policies / ".iteration-001.zip.tmp").write_bytes(b"half a policy")
 
 
@@ -532,7 +533,7 @@ def row_corruption(bench: Bench) -> Row:
         "stray temp files": (_stray_temps, recovers),
         "a rotation cut between its renames": (_cut_rotation, recovers),
         "checkpoints deleted (starts over)": (_no_checkpoints, recovers),
-        "a return in episodes.csv edited": (_edit_episode_return, refused),
+        "a return in the episode table edited": (_edit_episode_return, refused),
         "an in-bounds design value edited": (_edit_design(_nudge_morph), refused),
         "a surrogate value edited": (_edit_design(_nudge_surrogate), refused),
         "a policy replaced by another": (_replace_policy, refused),
@@ -741,7 +742,7 @@ def row_leaderboard(bench: Bench) -> Row:
         "a duplicate of a run in another folder": lambda d: shutil.copytree(
             d.root, d.root.parents[2] / "copy" / place
         ),
-        "a return in episodes.csv edited": lambda d: _edit_episode_return(d.root),
+        "a return in the episode table edited": lambda d: _edit_episode_return(d.root),
         "an in-bounds design value edited": lambda d: _edit_design(_nudge_morph)(d.root),
         "a surrogate value edited": lambda d: _edit_design(_nudge_surrogate)(d.root),
         "a policy replaced by another": lambda d: _replace_policy(d.root),
@@ -767,7 +768,7 @@ def _user_folder(root: Path) -> Path:
     """A folder of the user's, with names a run also writes and temp files of its own."""
     root.mkdir(parents=True, exist_ok=True)
     (root / "notes.txt").write_text("mine")
-    (root / "designs.jsonl").write_text("my own table\n")
+    RunDirectory(root).designs.write_text("my own table\n")
     (root / "optuna.journal").write_text("my own study\n")
     (root / ".notes.txt.x1.tmp").write_text("an editor's temp file")
     for folder in ("checkpoints", "policies", "data"):
@@ -856,7 +857,7 @@ def row_hostile_out(bench: Bench) -> Row:
             run_args((r := bench.copy("hc1", unfinish=False)).parent), r.parent, "run folders"
         ),
     )
-    row.attempt("a start killed before its config.json", lambda: _killed_before_config(bench))
+    row.attempt("a start killed before its config", lambda: _killed_before_config(bench))
     row.attempt("a report of nested runs", lambda: _nested_report(bench))
     row.attempt("c2 eval of a replaced policy", lambda: _eval_replaced(bench))
     return row
@@ -900,7 +901,11 @@ def row_signals(bench: Bench) -> Row:
     row = Row("signals: Ctrl-C twice, while starting or finishing (issue 49)")
     INT, TERM = signal.SIGINT, signal.SIGTERM  # noqa: N806
     cases = {
-        "SIGINT then SIGINT at once": ("episodes.csv", (INT, INT), "twice: stopped at once"),
+        "SIGINT then SIGINT at once": (
+            RunDirectory(".").episodes.name,
+            (INT, INT),
+            "twice: stopped at once",
+        ),
         "SIGINT after the lock, before the run": (".lock", (INT,), ""),
         "SIGTERM after the lock, before the run": (".lock", (TERM,), ""),
         "SIGTERM while writing the summary": ("best_design.xml", (TERM,), ""),
