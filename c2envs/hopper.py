@@ -97,6 +97,11 @@ class C2HopperEnv(MujocoMorphologyMixin, HopperEnv):
     | `morph`           | **array-like \| dict** | `None`       | Initial design (all ones if `None`)                             |
     | `clip_morph`      | **bool**               | `False`      | Clip out-of-range design values instead of raising `ValueError` |
     | `mass_model`      | **str**                | `"density"`  | `"density"` or `"fixed_total"` (see Design Parameters)          |
+    | `floor_friction` | **float \| None**        | `None`      | The floor's sliding friction, in [0, 10] (`None`: the XML's); it decides every contact with the floor (`c2envs.terrain`) |
+    | `slope`          | **float**                  | `0.0`       | Ground slope, degrees in [-45, 45], > 0 uphill in +x: gravity is tilted, so heights, rewards and the start pose are those of the slope's frame |
+    | `terrain`        | **str**                    | `"flat"`    | `"flat"` or `"rough"`: a seeded random heightfield on the floor (200 m x 20 m from x = -10 m, a point every 0.2 m) |
+    | `terrain_height` | **float**                  | `0.05`      | Highest bump of `"rough"`, m, in (0, 1]; the robot starts that much higher |
+    | `terrain_seed`   | **int**                    | `0`         | Which rough ground, in [0, 2**32 - 1]: drawn once when the env is built, the same at every reset and design |
     | `healthy_z_range` | **tuple**              | `(0.7, inf)` | Healthy torso height range of the stock design, adapted per design |
     | `xml_file`, `frame_skip`, `default_camera_config`, `forward_reward_weight`, `ctrl_cost_weight`, `healthy_reward`, `terminate_when_unhealthy`, `healthy_state_range`, `healthy_angle_range`, `reset_noise_scale`, `exclude_current_positions_from_observation`, `render_mode`, `width`, `height`, ... | | | Passed to Hopper-v5 unchanged, with its defaults. A custom `xml_file` must have the stock names. |
 

@@ -48,6 +48,7 @@ from c2envs.morph_spec import Bound, MorphSpec
 from c2envs.morphology import MorphLike, MorphologyMixin
 from c2envs.physics import step_problem
 from c2envs.rendering import check_render_mode, has_display
+from c2envs.terrain import MUJOCO_GRID, apply_to_spec, check_ground
 
 MASS_MODELS = ("density", "fixed_total")
 
@@ -154,8 +155,10 @@ def _rest_clearance(model: mujoco.MjModel, data: mujoco.MjData) -> float:
 class MujocoMorphologyMixin(MorphologyMixin):
     """Design handling for a Gymnasium v5 MuJoCo env; list it before the v5 class.
 
-    A subclass sets ``morph_spec``; its constructor takes ``morph``, ``clip_morph`` and
-    ``mass_model`` and passes every other argument to the v5 constructor.
+    A subclass sets ``morph_spec``; its constructor takes ``morph``, ``clip_morph``,
+    ``mass_model`` and the ground arguments (``floor_friction``, ``slope``, ``terrain``,
+    ``terrain_height``, ``terrain_seed``: :mod:`c2envs.terrain`) and passes every other
+    argument to the v5 constructor.
     """
 
     morph_spec: ClassVar[MorphSpec]
@@ -178,6 +181,11 @@ class MujocoMorphologyMixin(MorphologyMixin):
         *,
         clip_morph: bool = False,
         mass_model: str = "density",
+        floor_friction: float | None = None,
+        slope: float = 0.0,
+        terrain: str = "flat",
+        terrain_height: float = 0.05,
+        terrain_seed: int = 0,
         **kwargs: Any,
     ) -> None:
         spec = self.morph_spec
@@ -187,10 +195,19 @@ class MujocoMorphologyMixin(MorphologyMixin):
         if mass_model not in MASS_MODELS:
             raise ValueError(f"mass_model={mass_model!r}; allowed values are {list(MASS_MODELS)}")
         self.mass_model = mass_model
+        # The ground is drawn once, here, from terrain_seed alone (c2envs.terrain).
+        self.ground = check_ground(floor_friction, slope, terrain, terrain_height, terrain_seed)
+        self._ground_heights = self.ground.heights(MUJOCO_GRID)
         check_render_mode(kwargs.get("render_mode"))  # GLFW would abort the process
         check_v5_arguments(kwargs)  # a frame skip of 0, a NaN noise scale: before any build
         super().__init__(**kwargs)  # the v5 env; compiles the design (_initialize_simulation)
-        self._finish_morphology(kwargs, morph=morph, clip_morph=clip_morph, mass_model=mass_model)
+        self._finish_morphology(
+            kwargs,
+            morph=morph,
+            clip_morph=clip_morph,
+            mass_model=mass_model,
+            **self.ground.arguments(default_height=0.05),
+        )
 
     # ------------------------------------------------------------------ construction
     def _finish_morphology(self, v5_kwargs: dict[str, Any], **own_kwargs: Any) -> None:
@@ -276,6 +293,7 @@ class MujocoMorphologyMixin(MorphologyMixin):
         bound = _bound_spec(self.fullpath, self.morph_spec)
         spec = _without_settotalmass(stock.spec)
         bound.apply(spec, self._morph)
+        apply_to_spec(spec, self.ground, self._ground_heights, MUJOCO_GRID)
         model = spec.compile()
         data = mujoco.MjData(model)
 
@@ -293,8 +311,9 @@ class MujocoMorphologyMixin(MorphologyMixin):
             mujoco.mj_setTotalmass(model, target)
         self._mass_scale = 1.0 if target is None else target / raw_mass
 
-        # Start with the lowest point as high above the floor as the stock robot's.
-        lift = stock.clearance - _rest_clearance(model, data)
+        # Start with the lowest point as high above the floor (and its highest bump) as the
+        # stock robot's above the stock floor.
+        lift = stock.clearance - _rest_clearance(model, data) + self.ground.start_height
         roots = _root_bodies(model)
         model.body_pos[roots, 2] += lift
         free = np.flatnonzero((model.jnt_type == _FREE) & np.isin(model.jnt_bodyid, roots))

@@ -35,6 +35,7 @@ from c2envs.quadruped_urdf import (
     build_urdf,
     quadruped_dimensions,
 )
+from c2envs.terrain import QUADRUPED_GRID, add_bullet_terrain, check_ground, tilted_gravity
 
 
 @contextlib.contextmanager
@@ -335,6 +336,14 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     | reset_noise_scale | 0.05 | initial hip angle (rad) and velocity (rad/s) noise (finite, >= 0) |
     | width, height | 320, 240 | rendered frame size, pixels |
     | camera_distance, camera_yaw, camera_pitch | 0.6, 50.0, -25.0 | tracking camera (m, deg) |
+    | floor_friction | None | the floor's lateral friction in [0, 10] (None: plane.urdf's 1.0); PyBullet
+    multiplies it by ``lateral_friction`` (:mod:`c2envs.terrain`) |
+    | slope | 0.0 | ground slope, degrees in [-45, 45], > 0 uphill in +x (gravity is tilted) |
+    | terrain | "flat" | "flat" or "rough": a seeded random heightfield on the floor (8 m x 2 m from
+    x = -1 m, a point every 5 cm) |
+    | terrain_height | 0.01 | highest bump of "rough", m, in (0, 1]; the robot spawns that much higher |
+    | terrain_seed | 0 | which rough ground, in [0, 2**32 - 1]: drawn once when the env is built, the
+    same at every reset and design |
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
@@ -381,6 +390,11 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         camera_distance: float = 0.6,
         camera_yaw: float = 50.0,
         camera_pitch: float = -25.0,
+        floor_friction: float | None = None,
+        slope: float = 0.0,
+        terrain: str = "flat",
+        terrain_height: float = 0.01,
+        terrain_seed: int = 0,
     ) -> None:
         # Pickling and deepcopy rebuild the env from these (see __getstate__).
         arguments = {k: v for k, v in locals().items() if k != "self"}
@@ -391,7 +405,10 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         check_frame_skip(frame_skip)
         check_positive_finite(physics_dt, "physics_dt")
         check_scale(reset_noise_scale)
+        # The ground is drawn once, here, from terrain_seed alone (c2envs.terrain).
+        self.ground = check_ground(floor_friction, slope, terrain, terrain_height, terrain_seed)
         check_numbers(arguments, finite=False)
+        self._ground_heights = self.ground.heights(QUADRUPED_GRID)
         missing = {*MORPH_NAMES, "body_height"} - set(nominal_dimensions)
         if missing:
             raise ValueError(f"nominal_dimensions lacks {sorted(missing)}")
@@ -560,13 +577,21 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
             f.write(build_urdf(dims).write_xml_string())
         bc = self._bullet
         bc.resetSimulation()
-        bc.setGravity(0.0, 0.0, -9.81)
+        bc.setGravity(*tilted_gravity((0.0, 0.0, -9.81), self.ground.slope))
         bc.setPhysicsEngineParameter(fixedTimeStep=self.physics_dt, numSubSteps=0)
         # The floor may come from PyBullet's file cache (its mesh is the slow part of a
         # rebuild); the robot must not, since every design reuses the same URDF path.
         bc.setPhysicsEngineParameter(enableFileCaching=1)
         self._floor = bc.loadURDF(os.path.join(pybullet_data.getDataPath(), "plane.urdf"))
         bc.setPhysicsEngineParameter(enableFileCaching=0)
+        floor = [self._floor]
+        if self.ground.rough:
+            floor.append(add_bullet_terrain(bc, self._ground_heights, QUADRUPED_GRID))
+        if self.ground.floor_friction is not None or self.ground.rough:
+            # plane.urdf's own lateral friction is 1.0; a new body's would be Bullet's 0.5.
+            friction = 1.0 if self.ground.floor_friction is None else self.ground.floor_friction
+            for body in floor:
+                bc.changeDynamics(body, -1, lateralFriction=friction)
         # Rest posture: hips at the neutral angle, body pitched so that all feet are level.
         if self.hip_neutral == "level":
             self._rest_pitch = dims.level_pitch(self._max_level_pitch)
@@ -576,7 +601,11 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
             self._rest_pitch = dims.rest_pitch(self._neutral)
         self._cpg.neutral = self._neutral
         # Spawn in the rest posture with the lowest point just above the floor.
-        self._spawn_z = dims.lowest_point(self._rest_pitch, self._neutral) + self.spawn_clearance
+        self._spawn_z = (
+            dims.lowest_point(self._rest_pitch, self._neutral)
+            + self.spawn_clearance
+            + self.ground.start_height  # above the highest bump
+        )
         self._robot = bc.loadURDF(
             self._urdf_path,
             basePosition=[0.0, 0.0, self._spawn_z],

@@ -1,7 +1,11 @@
 """Aggregating checked runs into the leaderboard's tables: numbers only, no sentences.
 
-A *table* holds the runs of one group and env at one budget (runs at different budgets are
-never pooled: :mod:`~c2bench.leaderboard.reading` flags them). A group with a
+A *table* holds the runs of one group and *task* at one budget (runs at different budgets are
+never pooled: :mod:`~c2bench.leaderboard.reading` flags them). The task is the env id with its
+env arguments (``env_kwargs``: the ground of :mod:`c2envs.terrain`, a mass model, ...): runs of
+one group and env with different env arguments are different tasks, in tables of their own,
+titled and named by their arguments (``C2HalfCheetah-v0 (terrain=rough)``, slug
+``..._terrain-rough``) when a group and env has more than one. A group with a
 ``reference_group`` is a control arm of that group: its runs join that group's tables as
 methods ``GROUP/METHOD`` (:func:`control_arms`). Design iterations are 0-based, as in
 ``designs.jsonl``; the paper's ``#k`` is our iteration ``k - 1``. Method names come from the
@@ -49,6 +53,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
@@ -403,12 +408,14 @@ class Table:
     paper_pairs: list[PairCheck] = field(default_factory=list)  # the paper's tested pairs
     probes: dict[str, ProbeStats] = field(default_factory=dict)
     probe_comparisons: list[PairCheck] = field(default_factory=list)
-    variant: str = ""  # what sets it apart from the other budgets of its group and env
+    variant: str = ""  # what sets it apart from the other budgets of its group and task
     retrain: RetrainStats | None = None
+    task: str = ""  # its env arguments, where its group and env has tasks of several
 
     @property
     def title(self) -> str:
-        return f"{self.env_id} ({self.variant})" if self.variant else self.env_id
+        label = ", ".join(filter(None, [self.task, self.variant]))
+        return f"{self.env_id} ({label})" if label else self.env_id
 
 
 @dataclass
@@ -913,8 +920,26 @@ def _variants(budget_keys: Sequence[str]) -> dict[str, str]:
     return {key: ", ".join(show(k, c[k]) for k in differ) for key, c in configs.items()}
 
 
-def _slug(group: str, env_id: str, budget_key: str, split: bool) -> str:
+def task_key(run: RunRecord) -> str:
+    """The env arguments of ``run``'s task, as one comparable string (JSON, sorted keys)."""
+    return json.dumps(run.config.get("env_kwargs") or {}, sort_keys=True)
+
+
+def task_label(key: str) -> str:
+    """A :func:`task_key` as people read it: ``terrain=rough, slope=5`` (``default env``)."""
+    kwargs = json.loads(key)
+    shown = (f"{k}={v if isinstance(v, str) else json.dumps(v)}" for k, v in kwargs.items())
+    return ", ".join(shown) or "default env"
+
+
+def _task_slug(label: str) -> str:
+    return re.sub(r"[^A-Za-z0-9.]+", "-", label.replace(", ", "_").replace("=", "-")).strip("-")
+
+
+def _slug(group: str, env_id: str, budget_key: str, split: bool, task: str = "") -> str:
     parts = [*filter(None, [group]), env_id.replace(":", "_")]
+    if task:
+        parts.append(_task_slug(task))
     if split:
         parts.append(hashlib.sha256(budget_key.encode()).hexdigest()[:6])
     return "_".join(parts)
@@ -985,6 +1010,7 @@ def build_table(
     *,
     budget_key: str,
     variant: str,
+    task: str = "",
     preferred: Sequence[str],
     compare: Sequence[tuple[str, str]] | None,
     ablation: str | None,
@@ -1018,7 +1044,7 @@ def build_table(
     return Table(
         group=group,
         env_id=env_id,
-        slug=_slug(group, env_id, budget_key, bool(variant)),
+        slug=_slug(group, env_id, budget_key, bool(variant), task),
         settings=method_settings(runs),
         runs=runs,
         empty_runs=[r for r in runs if not r.designs],
@@ -1037,6 +1063,7 @@ def build_table(
         probes=probe,
         probe_comparisons=probe_comparisons(env_id, probe),
         variant=variant,
+        task=task,
         retrain=None if ablation or not retrains else retrain_stats(methods, *retrains, env_id),
     )
 
@@ -1113,7 +1140,8 @@ def build_report(root: Path, complete_only: bool = False) -> Report:
         problems.append(Problem("malformed", root, f"retrain results unreadable: {err}"))
         retrains = None
     groups = {g.name: g for g in experiment.groups} if experiment else {}
-    table_keys: dict[tuple[str, str], dict[str, list[RunRecord]]] = defaultdict(dict)
+    # (group, env) -> task (env arguments) -> budget -> runs: a task's budgets never pool.
+    table_keys: dict[tuple[str, str], dict[str, dict[str, list[RunRecord]]]] = defaultdict(dict)
     arms = control_arms(groups)
     for group in groups.values():  # the experiment's order first
         for env_id in group.envs:
@@ -1126,9 +1154,10 @@ def build_report(root: Path, complete_only: bool = False) -> Report:
             run = replace(run, config={**run.config, "method": arm_method(group, run.method)})
         else:
             table_group = run.group
-        table_keys[(table_group, run.env_id)].setdefault(run.budget_key(), []).append(run)
+        tasks = table_keys[(table_group, run.env_id)]
+        tasks.setdefault(task_key(run), {}).setdefault(run.budget_key(), []).append(run)
     tables = []
-    for (group_name, env_id), budgets in table_keys.items():
+    for (group_name, env_id), tasks in table_keys.items():
         group = groups.get(group_name)
         preferred = list(group.methods) if group else list(METHODS)
         compare = group.compare if group else None
@@ -1138,22 +1167,25 @@ def build_report(root: Path, complete_only: bool = False) -> Report:
                 *compare,
                 *((arm_method(arm, a), arm_method(arm, b)) for a, b in arm.compare),
             )
-        variants = _variants(list(budgets))
-        for budget_key, table_runs in budgets.items():
-            tables.append(
-                build_table(
-                    group_name,
-                    env_id,
-                    table_runs,
-                    budget_key=budget_key,
-                    variant=variants[budget_key],
-                    preferred=preferred,
-                    compare=compare,
-                    ablation=group.ablation if group else None,
-                    probes=probes,
-                    retrains=retrains,
+        for key, budgets in tasks.items():
+            task = task_label(key) if len(tasks) > 1 else ""
+            variants = _variants(list(budgets))
+            for budget_key, table_runs in budgets.items():
+                tables.append(
+                    build_table(
+                        group_name,
+                        env_id,
+                        table_runs,
+                        budget_key=budget_key,
+                        variant=variants[budget_key],
+                        task=task,
+                        preferred=preferred,
+                        compare=compare,
+                        ablation=group.ablation if group else None,
+                        probes=probes,
+                        retrains=retrains,
+                    )
                 )
-            )
     found = {r.run_dir.resolve() for r in runs}
     missing = [
         spec.label

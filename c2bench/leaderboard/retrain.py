@@ -30,6 +30,15 @@ only by the body. The TD3 settings come from the profile and the env's facts, no
                                                  with the env arguments and profile it ran at
 ===============================================  ===========================================
 
+**Another ground** (``--env-kwargs KEY=VALUE``, :func:`retrain_results`'s ``env_kwargs``): the
+designs train and are evaluated with these env arguments over each run's own (``terrain=flat``
+retrains the designs chosen on rough ground on flat ground: the cross-evaluation of designs
+made for different terrains, :mod:`c2envs.terrain`). Those results go to files of their own,
+named by the arguments, beside the own-ground files (which the report reads) and never into
+them: ``RUN/retrain_on_terrain-flat.json`` and
+``RESULTS/retrain_references_ENV_on_terrain-flat.json``, with the same entries (the schedule
+holds the env arguments used).
+
 Each entry holds the design, the training seed, the schedule, the evaluation returns and seeds
 and the wall time; a file is rewritten atomically after every entry, and an entry whose design,
 seed and schedule are already there is skipped, so an interrupted retrain continues where it
@@ -39,6 +48,7 @@ stopped. A file made with another schedule is an error, not mixed in.
 from __future__ import annotations
 
 import json
+import re
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -76,9 +86,28 @@ _SCHEDULE_KEYS = (
 )
 
 
-def reference_file(root: Path, env_id: str) -> Path:
-    """The per-robot file of the reference designs under the results root."""
-    return Path(root) / f"{REFERENCE_PREFIX}{env_id.rsplit(':', 1)[-1]}.json"
+def ground_suffix(env_kwargs: dict[str, Any] | None) -> str:
+    """``"_on_terrain-flat"`` for the env arguments of another ground; ``""`` for none."""
+    if not env_kwargs:
+        return ""
+    parts = (
+        f"{k}-{v if isinstance(v, str) else json.dumps(v)}" for k, v in sorted(env_kwargs.items())
+    )
+    return "_on_" + re.sub(r"[^A-Za-z0-9.=-]+", "-", "_".join(parts).replace("=", "-"))
+
+
+def reference_file(root: Path, env_id: str, ground: dict[str, Any] | None = None) -> Path:
+    """The per-robot file of the reference designs under the results root (``ground``: the
+    env arguments of another ground, :func:`ground_suffix`)."""
+    name = f"{REFERENCE_PREFIX}{env_id.rsplit(':', 1)[-1]}{ground_suffix(ground)}.json"
+    return Path(root) / name
+
+
+def retrain_file(run_dir: Path, ground: dict[str, Any] | None = None) -> Path:
+    """A run's retrain file: ``retrain.json``, or ``retrain_on_....json`` on another ground."""
+    if not ground:
+        return Path(run_dir) / RETRAIN_JSON
+    return Path(run_dir) / f"retrain{ground_suffix(ground)}.json"
 
 
 def chosen_design(run: RunRecord) -> dict[str, Any] | None:
@@ -223,12 +252,16 @@ def retrain_results(
     train_seeds: Sequence[int] = (0,),
     n_random: int = 3,
     overrides: dict[str, Any] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
     log: Callable[[str], None] = print,
 ) -> int:
     """Retrain every complete run's chosen design under ``root`` and each robot's references.
 
+    ``env_kwargs``: train and evaluate on another ground, these env arguments over each run's
+    own, into the files of :func:`retrain_file` and :func:`reference_file` for that ground.
     Returns the number of designs trained now (the ones already done are skipped).
     """
+    ground = dict(env_kwargs or {})
     root = Path(root)
     experiment, _ = read_experiment(root)
     runs, _ = read_runs(root, experiment)
@@ -236,14 +269,14 @@ def retrain_results(
     trained = 0
     references: dict[tuple, RunRecord] = {}
     for run in runs:
-        env_kwargs = dict(run.config.get("env_kwargs") or {})
+        env_kwargs = {**(run.config.get("env_kwargs") or {}), **ground}
         references.setdefault(
             (run.env_id, run.profile, json.dumps(env_kwargs, sort_keys=True)), run
         )
         chosen = chosen_design(run)
         if chosen is None:
             continue
-        path = run.run_dir / RETRAIN_JSON
+        path = retrain_file(run.run_dir, ground)
         entries = _read(path)
         morph = list(chosen["morph"].values())
         for seed in train_seeds:
@@ -266,7 +299,7 @@ def retrain_results(
             trained += 1
     for (env_id, profile, kwargs_json), _run in references.items():
         env_kwargs = json.loads(kwargs_json)
-        path = reference_file(root, env_id)
+        path = reference_file(root, env_id, ground)
         entries = _read(path)
         low, high, default = _env_box(env_id, env_kwargs)
         for name, morph in reference_designs(low, high, default, n_random):
@@ -341,6 +374,15 @@ def add_retrain_parser(sub: Any) -> None:
         metavar="KEY=VALUE",
         help="a schedule setting over the profile's (e.g. initial_episodes=5); repeatable",
     )
+    retrain.add_argument(
+        "--env-kwargs",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="retrain on another ground: an env argument over each run's own (e.g. "
+        "terrain=flat), repeatable; results go to RUN/retrain_on_KEY-VALUE.json and "
+        "DIR/retrain_references_ENV_on_KEY-VALUE.json, not into the files the report reads",
+    )
     retrain.set_defaults(func=_cmd_retrain)
 
 
@@ -358,11 +400,13 @@ def _cmd_retrain(args: Any) -> int:
         return EXIT_INPUT
     try:
         overrides = dict(parse_assignment(item) for item in args.override)
+        ground = dict(parse_assignment(item, "--env-kwargs") for item in args.env_kwargs)
         n = retrain_results(
             args.dir,
             train_seeds=tuple(args.train_seeds or (0,)),
             n_random=args.random_designs,
             overrides=overrides,
+            env_kwargs=ground,
         )
     except (OSError, ValueError) as err:
         print(f"c2 bench retrain: error: {err}", file=sys.stderr)
