@@ -9,6 +9,10 @@ camera::
     MUJOCO_GL=egl python docs/render_envs.py            # every registered env
     MUJOCO_GL=egl python docs/render_envs.py C2Ant-v0   # one env
 
+It also writes ``docs/images/envs/<env id>_ground-<name>.png`` for the grounds of :data:`GROUNDS`
+(env arguments of :mod:`c2envs.terrain`), at the default design, shown in
+``docs/environments.md``.
+
 MuJoCo renders headless with EGL or OSMesa (``MUJOCO_GL``); the quadruped uses PyBullet's
 built-in TinyRenderer, which needs no display. ``tests/test_docs.py`` checks that every
 registered env has its three pictures.
@@ -33,13 +37,26 @@ DESIGNS = {
 }
 
 
+# Pictures of other grounds: env id -> name -> env arguments (c2envs.terrain).
+GROUNDS: dict[str, dict[str, dict[str, object]]] = {
+    "C2HalfCheetah-v0": {"rough": {"terrain": "rough"}},
+    "C2Quadruped-v0": {"rough": {"terrain": "rough"}},
+}
+
+
+def ground_image_path(env_id: str, ground: str) -> Path:
+    """Where the picture of ``env_id`` on ``ground`` (a name of :data:`GROUNDS`) lives."""
+    return IMAGES / f"{env_id}_ground-{ground}.png"
+
+
 def image_path(env_id: str, design: str) -> Path:
     """Where the picture of ``env_id`` at ``design`` (a key of :data:`DESIGNS`) lives."""
     return IMAGES / f"{env_id}_{design}.png"
 
 
-def render(env_id: str, design: str) -> np.ndarray:
-    """The first frame of ``env_id`` at ``design`` after ``reset(seed=0)``, (240, 320, 3) uint8."""
+def render(env_id: str, design: str, **env_kwargs: object) -> np.ndarray:
+    """The first frame of ``env_id`` at ``design`` after ``reset(seed=0)``, (240, 320, 3) uint8
+    (``env_kwargs``: more env arguments, e.g. a ground)."""
     import gymnasium as gym
 
     import c2envs  # noqa: F401  (registers the ids)
@@ -47,7 +64,9 @@ def render(env_id: str, design: str) -> np.ndarray:
     probe = gym.make(env_id)
     morph = np.asarray(DESIGNS[design](probe.unwrapped), dtype=np.float64)
     probe.close()
-    env = gym.make(env_id, render_mode="rgb_array", width=WIDTH, height=HEIGHT, morph=morph)
+    env = gym.make(
+        env_id, render_mode="rgb_array", width=WIDTH, height=HEIGHT, morph=morph, **env_kwargs
+    )
     try:
         env.reset(seed=0)
         frame = env.render()
@@ -76,6 +95,10 @@ def main(argv: list[str] | None = None) -> int:
         for design in DESIGNS:
             path = image_path(env_id, design)
             save(render(env_id, design), path)
+            print(f"{path.relative_to(Path.cwd()) if path.is_relative_to(Path.cwd()) else path}")
+        for ground, env_kwargs in GROUNDS.get(env_id, {}).items():
+            path = ground_image_path(env_id, ground)
+            save(render(env_id, "default", **env_kwargs), path)
             print(f"{path.relative_to(Path.cwd()) if path.is_relative_to(Path.cwd()) else path}")
     return 0
 
