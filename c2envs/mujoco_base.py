@@ -165,6 +165,9 @@ class MujocoMorphologyMixin(MorphologyMixin):
     # Which bounds of the v5 env's ``healthy_z_range`` (a height of the stock robot's
     # torso) move with the design's initial height.
     healthy_z_follows: ClassVar[tuple[bool, bool]] = (True, True)
+    # False for a robot that never touches its floor (the Swimmer): the ground arguments of
+    # c2envs.terrain are refused rather than silently doing nothing.
+    has_ground: ClassVar[bool] = True
 
     # Provided by gymnasium.envs.mujoco.MujocoEnv further down the MRO.
     model: mujoco.MjModel
@@ -197,6 +200,11 @@ class MujocoMorphologyMixin(MorphologyMixin):
         self.mass_model = mass_model
         # The ground is drawn once, here, from terrain_seed alone (c2envs.terrain).
         self.ground = check_ground(floor_friction, slope, terrain, terrain_height, terrain_seed)
+        if not self.has_ground and self.ground.arguments(default_height=0.05):
+            raise ValueError(
+                f"{type(self).__name__} never touches its floor: the ground arguments "
+                f"{sorted(self.ground.arguments(default_height=0.05))} do not apply to it"
+            )
         self._ground_heights = self.ground.heights(MUJOCO_GRID)
         check_render_mode(kwargs.get("render_mode"))  # GLFW would abort the process
         check_v5_arguments(kwargs)  # a frame skip of 0, a NaN noise scale: before any build

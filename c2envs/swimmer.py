@@ -78,15 +78,15 @@ class C2SwimmerEnv(MujocoMorphologyMixin, SwimmerEnv):
     | `morph`      | **array-like \| dict** | `None`      | Initial design (all ones if `None`)                             |
     | `clip_morph` | **bool**               | `False`     | Clip out-of-range design values instead of raising `ValueError` |
     | `mass_model` | **str**                | `"density"` | `"density"` or `"fixed_total"` (see Design Parameters)          |
-    | `floor_friction` | **float \| None**        | `None`      | The floor's sliding friction, in [0, 10] (`None`: the XML's); it decides every contact with the floor (`c2envs.terrain`) |
-    | `slope`          | **float**                  | `0.0`       | Ground slope, degrees in [-45, 45], > 0 uphill in +x: gravity is tilted, so heights, rewards and the start pose are those of the slope's frame |
-    | `terrain`        | **str**                    | `"flat"`    | `"flat"` or `"rough"`: a seeded random heightfield on the floor (200 m x 20 m from x = -10 m, a point every 0.2 m) |
-    | `terrain_height` | **float**                  | `0.05`      | Highest bump of `"rough"`, m, in (0, 1]; the robot starts that much higher |
-    | `terrain_seed`   | **int**                    | `0`         | Which rough ground, in [0, 2**32 - 1]: drawn once when the env is built, the same at every reset and design |
     | `xml_file`, `frame_skip`, `default_camera_config`, `forward_reward_weight`, `ctrl_cost_weight`, `reset_noise_scale`, `exclude_current_positions_from_observation`, `render_mode`, `width`, `height`, ... | | | Passed to Swimmer-v5 unchanged, with its defaults. A custom `xml_file` must have the stock body structure. |
+
+    The ground arguments of the other envs (``floor_friction``, ``slope``, ``terrain``,
+    ``terrain_height``, ``terrain_seed``: ``c2envs.terrain``) are refused with a
+    ``ValueError``: the Swimmer moves in a viscous fluid and never touches its floor.
 
     ## Version History
     * v0: Initial version, based on Swimmer-v5.
     """
 
     morph_spec = SPEC
+    has_ground = False

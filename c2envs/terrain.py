@@ -1,7 +1,8 @@
 """The ground of the co-design envs: floor friction, slope and a rough heightfield terrain.
 
 Every MuJoCo env of :mod:`c2envs` (``C2HalfCheetah``, ``C2Ant``, ...) and the PyBullet
-``C2Quadruped`` take the same five keyword arguments. Their defaults leave the env exactly as
+``C2Quadruped`` take the same five keyword arguments (``C2Swimmer`` refuses them: it never
+touches its floor). Their defaults leave the env exactly as
 it was (the stock floor, level ground); each is checked at construction, before anything is
 built, with a one-line ``ValueError`` naming the argument and its allowed range:
 

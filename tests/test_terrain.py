@@ -60,7 +60,18 @@ def test_default_ground_is_the_stock_model(env_id):
     assert "terrain" not in stock._ezpickle_kwargs
 
 
-@pytest.mark.parametrize("env_id", [CHEETAH, QUAD])
+GROUND_IDS = [e for e in c2envs.ENV_IDS if e != "C2Swimmer-v0"]
+
+
+def test_the_swimmer_refuses_ground_arguments():
+    # It never touches its floor (contype 0): friction, terrain and slope would do nothing.
+    for kwargs in ({"terrain": "rough"}, {"floor_friction": 0.5}, {"slope": 5.0}):
+        with pytest.raises(ValueError, match="never touches its floor"):
+            gym.make("C2Swimmer-v0", **kwargs)
+    assert _make("C2Swimmer-v0", terrain="flat", slope=0.0).model.nhfield == 0
+
+
+@pytest.mark.parametrize("env_id", GROUND_IDS)
 @pytest.mark.parametrize(
     ("name", "value", "allowed"),
     [
@@ -210,7 +221,7 @@ def test_quadruped_slope_makes_it_drift_downhill():
 
 
 # ------------------------------------------------------------------ heightfield
-@pytest.mark.parametrize("env_id", [CHEETAH, "C2Ant-v0", "C2Walker2d-v0"])
+@pytest.mark.parametrize("env_id", [e for e in GROUND_IDS if e != QUAD])
 def test_rough_terrain_is_in_the_model_and_the_robot_starts_above_it(env_id):
     flat = _make(env_id, reset_noise_scale=0.0)
     env = _make(env_id, terrain="rough", terrain_height=0.08, reset_noise_scale=0.0)
