@@ -48,7 +48,7 @@ from c2envs.morph_spec import Bound, MorphSpec
 from c2envs.morphology import MorphLike, MorphologyMixin
 from c2envs.physics import step_problem
 from c2envs.rendering import check_render_mode, has_display
-from c2envs.terrain import MUJOCO_GRID, apply_to_spec, check_ground
+from c2envs.terrain import MUJOCO_GRID, MUJOCO_TERRAIN_HEIGHT, apply_to_spec, check_ground
 
 MASS_MODELS = ("density", "fixed_total")
 
@@ -187,7 +187,7 @@ class MujocoMorphologyMixin(MorphologyMixin):
         floor_friction: float | None = None,
         slope: float = 0.0,
         terrain: str = "flat",
-        terrain_height: float = 0.05,
+        terrain_height: float = MUJOCO_TERRAIN_HEIGHT,
         terrain_seed: int = 0,
         **kwargs: Any,
     ) -> None:
@@ -200,10 +200,11 @@ class MujocoMorphologyMixin(MorphologyMixin):
         self.mass_model = mass_model
         # The ground is drawn once, here, from terrain_seed alone (c2envs.terrain).
         self.ground = check_ground(floor_friction, slope, terrain, terrain_height, terrain_seed)
-        if not self.has_ground and self.ground.arguments(default_height=0.05):
+        asked = self.ground.arguments(default_height=MUJOCO_TERRAIN_HEIGHT)
+        if asked and not self.has_ground:
             raise ValueError(
                 f"{type(self).__name__} never touches its floor: the ground arguments "
-                f"{sorted(self.ground.arguments(default_height=0.05))} do not apply to it"
+                f"{sorted(asked)} do not apply to it"
             )
         self._ground_heights = self.ground.heights(MUJOCO_GRID)
         check_render_mode(kwargs.get("render_mode"))  # GLFW would abort the process
@@ -214,7 +215,7 @@ class MujocoMorphologyMixin(MorphologyMixin):
             morph=morph,
             clip_morph=clip_morph,
             mass_model=mass_model,
-            **self.ground.arguments(default_height=0.05),
+            **asked,
         )
 
     # ------------------------------------------------------------------ construction

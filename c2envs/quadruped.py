@@ -35,7 +35,13 @@ from c2envs.quadruped_urdf import (
     build_urdf,
     quadruped_dimensions,
 )
-from c2envs.terrain import QUADRUPED_GRID, add_bullet_terrain, check_ground, tilted_gravity
+from c2envs.terrain import (
+    QUADRUPED_GRID,
+    QUADRUPED_TERRAIN_HEIGHT,
+    add_bullet_terrain,
+    check_ground,
+    tilted_gravity,
+)
 
 
 @contextlib.contextmanager
@@ -336,14 +342,15 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     | reset_noise_scale | 0.05 | initial hip angle (rad) and velocity (rad/s) noise (finite, >= 0) |
     | width, height | 320, 240 | rendered frame size, pixels |
     | camera_distance, camera_yaw, camera_pitch | 0.6, 50.0, -25.0 | tracking camera (m, deg) |
-    | floor_friction | None | the floor's lateral friction in [0, 10] (None: plane.urdf's 1.0); PyBullet
-    multiplies it by ``lateral_friction`` (:mod:`c2envs.terrain`) |
+    | floor_friction | None | the floor's lateral friction in [0, 10] (None: plane.urdf's
+    1.0); PyBullet multiplies it by ``lateral_friction`` (:mod:`c2envs.terrain`) |
     | slope | 0.0 | ground slope, degrees in [-45, 45], > 0 uphill in +x (gravity is tilted) |
-    | terrain | "flat" | "flat" or "rough": a seeded random heightfield on the floor (8 m x 2 m from
-    x = -1 m, a point every 5 cm) |
-    | terrain_height | 0.01 | highest bump of "rough", m, in (0, 1]; the robot spawns that much higher |
-    | terrain_seed | 0 | which rough ground, in [0, 2**32 - 1]: drawn once when the env is built, the
-    same at every reset and design |
+    | terrain | "flat" | "flat" or "rough": a seeded random heightfield on the floor (8 m x 2 m
+    from x = -1 m, a point every 5 cm) |
+    | terrain_height | 0.01 | highest bump of "rough", m, in (0, 1]; the robot spawns that
+    much higher |
+    | terrain_seed | 0 | which rough ground, in [0, 2**32 - 1]: drawn once when the env is
+    built, the same at every reset and design |
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
@@ -393,7 +400,7 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         floor_friction: float | None = None,
         slope: float = 0.0,
         terrain: str = "flat",
-        terrain_height: float = 0.01,
+        terrain_height: float = QUADRUPED_TERRAIN_HEIGHT,
         terrain_seed: int = 0,
     ) -> None:
         # Pickling and deepcopy rebuild the env from these (see __getstate__).

@@ -64,6 +64,8 @@ from numpy.typing import NDArray
 __all__ = [
     "GROUND_DEFAULTS",
     "MUJOCO_GRID",
+    "MUJOCO_TERRAIN_HEIGHT",
+    "QUADRUPED_TERRAIN_HEIGHT",
     "QUADRUPED_GRID",
     "TERRAINS",
     "Ground",
@@ -78,6 +80,8 @@ MAX_FRICTION = 10.0  # PyBullet clamps a combined friction at 10
 MAX_SLOPE = 45.0  # degrees
 MAX_TERRAIN_HEIGHT = 1.0  # m
 MAX_SEED = 2**32 - 1
+MUJOCO_TERRAIN_HEIGHT = 0.05  # m: the MuJoCo envs' default terrain_height
+QUADRUPED_TERRAIN_HEIGHT = 0.01  # m: the quadruped's
 
 GROUND_DEFAULTS: dict[str, Any] = {
     "floor_friction": None,
@@ -179,7 +183,7 @@ def check_ground(
     floor_friction: Any = None,
     slope: Any = 0.0,
     terrain: Any = "flat",
-    terrain_height: Any = 0.05,
+    terrain_height: Any = MUJOCO_TERRAIN_HEIGHT,
     terrain_seed: Any = 0,
 ) -> Ground:
     """The ground arguments checked (the module's table), else a one-line ``ValueError``."""
