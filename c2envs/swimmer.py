@@ -80,8 +80,13 @@ class C2SwimmerEnv(MujocoMorphologyMixin, SwimmerEnv):
     | `mass_model` | **str**                | `"density"` | `"density"` or `"fixed_total"` (see Design Parameters)          |
     | `xml_file`, `frame_skip`, `default_camera_config`, `forward_reward_weight`, `ctrl_cost_weight`, `reset_noise_scale`, `exclude_current_positions_from_observation`, `render_mode`, `width`, `height`, ... | | | Passed to Swimmer-v5 unchanged, with its defaults. A custom `xml_file` must have the stock body structure. |
 
+    The ground arguments of the other envs (``floor_friction``, ``slope``, ``terrain``,
+    ``terrain_height``, ``terrain_seed``: ``c2envs.terrain``) are refused with a
+    ``ValueError``: the Swimmer moves in a viscous fluid and never touches its floor.
+
     ## Version History
     * v0: Initial version, based on Swimmer-v5.
     """
 
     morph_spec = SPEC
+    has_ground = False
