@@ -31,6 +31,7 @@ from typing import Any
 
 from c2algos.adaptive_bc import AdaptiveBCTD3
 from c2algos.beta import BetaController
+from c2algos.codesign.guard import MAX_LENGTH, MIN_LENGTH
 from c2algos.codesign.search import optuna_search, pso_search
 from c2algos.td3bc import TD3BC
 
@@ -153,6 +154,12 @@ def _pso_boundaries() -> Sequence[str]:
     from c2algos.codesign.search import PSO_BOUNDARIES
 
     return list(PSO_BOUNDARIES)
+
+
+def _design_guards() -> Sequence[str]:
+    from c2algos.codesign.guard import DESIGN_GUARDS
+
+    return list(DESIGN_GUARDS)
 
 
 def _precisions() -> Sequence[str]:
@@ -301,6 +308,31 @@ class RunConfig:
         "what a PSO particle leaving the box becomes (pyswarms' bh_strategy; periodic: "
         "pyswarms' default and Luck et al.'s, which rarely settles on a bound)",
         choices=_pso_boundaries,
+    )
+    design_guard: str = hp(
+        "none",
+        "design-side pessimism of the surrogate-based searches (c2algos.codesign.guard; none: "
+        "the paper's; twin-lcb: the critic heads' lower bound; trust-region: a TuRBO box "
+        "around the best design trained on)",
+        choices=_design_guards,
+    )
+    guard_lcb_k: float = hp(
+        1.0,
+        "k of the twin-lcb guard, mean - k * std of the critic heads (1: the min of the twins)",
+        low=0.0,
+        high=100.0,
+    )
+    trust_region_length: float = hp(
+        0.5,
+        "initial side of the trust-region guard's box, a share of the design box's",
+        low=MIN_LENGTH,
+        high=MAX_LENGTH,
+    )
+    trust_region_successes: int = hp(
+        2, "consecutive new best designs that double the trust region (TuRBO: 3)", low=1
+    )
+    trust_region_failures: int = hp(
+        3, "consecutive designs without a new best that halve the trust region", low=1
     )
     # --- evaluation
     eval_episodes: int = hp(5, "deterministic evaluation episodes per design", low=1)

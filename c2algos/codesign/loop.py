@@ -33,6 +33,7 @@ import numpy as np
 import torch as th
 
 from c2algos.codesign.config import RunConfig
+from c2algos.codesign.guard import TrustRegion, get_guard, guarded_search
 from c2algos.codesign.initial_designs import DEFAULT_RULE, drawn_initial_designs
 from c2algos.codesign.methods import get_method
 from c2algos.codesign.probe import SurrogateProbe, probe_designs
@@ -137,6 +138,7 @@ class Progress:
     iteration_wall_s: float = 0.0
     search_s: float = 0.0
     study_save_s: float = 0.0
+    trust_region: dict[str, Any] | None = None  # the trust-region guard's TrustRegion state
 
 
 class CoDesignCallback(Protocol):
@@ -341,6 +343,8 @@ class CoDesign:
                 "objective": "Q-surrogate of the population network (Eq. 10)",
             },
         )
+        if search is not None and search.needs_surrogate:
+            self._guard(request)
         if search is None:
             source, morph = "initial", self._initial_design(iteration, rng)
         else:
@@ -350,6 +354,31 @@ class CoDesign:
         self.progress.search_s = time.perf_counter() - start
         self.progress.study_save_s = request.timing_s.get("save", 0.0)
         return {"morph": morph.tolist(), "source": source, "surrogate": predicted}
+
+    def _guard(self, request: SearchRequest) -> None:
+        """Apply the config's ``design_guard`` to a surrogate-based search's request
+        (:mod:`c2algos.codesign.guard`); the design record's ``surrogate`` stays Q1's."""
+        cfg, p = self.config, self.progress
+        spec = get_guard(cfg.design_guard)
+        if not (spec.lcb or spec.trust_region):
+            return
+        region = None
+        if spec.trust_region:
+            region = TrustRegion.from_config(cfg)
+            if p.trust_region is not None:
+                region = TrustRegion(**p.trust_region)
+            region.pending = True
+            p.trust_region = region.state_dict()
+        incumbent = None if p.best is None else np.array([p.best["morph"][n] for n in self.names])
+        request.surrogate, request.low, request.high = guarded_search(
+            cfg.design_guard,
+            request.surrogate,
+            request.low,
+            request.high,
+            k=cfg.guard_lcb_k,
+            region=region,
+            incumbent=incumbent,
+        )
 
     # ------------------------------------------------------------------ the loop
     def run(self, callback: CoDesignCallback) -> bool:
@@ -403,6 +432,10 @@ class CoDesign:
                 )
             )
         is_best = p.best is None or record["eval_return"] > p.best["eval_return"]
+        if p.trust_region is not None and p.trust_region["pending"]:
+            region = TrustRegion(**p.trust_region)
+            region.update(improved=is_best)
+            p.trust_region = region.state_dict()
         if is_best:
             p.best = {k: record[k] for k in ("iteration", "morph", "eval_return")}
         p.iteration += 1

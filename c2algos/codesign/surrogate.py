@@ -8,6 +8,9 @@ passes of the population actor and critic: the model's ``policy_value`` (``Q1(s,
 its deterministic action, in its ``precision``), the one implementation of it in c2algos. We use
 the first critic head Q1, as TD3's actor update and Luck et al.'s Coadaptation do; the score is
 maximised (the official C2 code maximised -Q, i.e. searched for the worst design).
+
+:meth:`QSurrogate.heads` gives every critic head's score (TD3's and SAC's twin critics), what the
+design guard ``twin-lcb`` of :mod:`c2algos.codesign.guard` takes a lower bound over.
 """
 
 from __future__ import annotations
@@ -65,5 +68,29 @@ class QSurrogate:
             obs[:, :, self.morph_slice] = block.unsqueeze(1)
             q = self.model.policy_value(obs.reshape(-1, obs.shape[-1]))
             scores.append(q.reshape(len(block), n_states).mean(dim=1))
+        self.n_evaluations += len(designs) * n_states
+        return th.cat(scores).cpu().numpy().astype(np.float64)
+
+    @th.inference_mode()
+    def heads(self, designs: np.ndarray) -> np.ndarray:
+        """Every critic head's score of ``designs``: float64, shape ``[K, n_critics]``.
+
+        ``Q_j(s, pi(s))`` of each head ``j`` of the model's critic (SB3's ``ContinuousCritic``,
+        whose forward returns one tensor per head), with the action of ``policy_value``,
+        averaged over the same initial states; column 0 is what :meth:`__call__` returns.
+        """
+        designs = np.atleast_2d(np.asarray(designs, np.float32))
+        model, n_states = self.model, self.states.shape[0]
+        per_chunk = max(1, self.chunk_rows // n_states)
+        model.policy.set_training_mode(False)
+        scores = []
+        for start in range(0, len(designs), per_chunk):
+            block = th.as_tensor(designs[start : start + per_chunk], device=model.device)
+            obs = self.states.unsqueeze(0).repeat(len(block), 1, 1)
+            obs[:, :, self.morph_slice] = block.unsqueeze(1)
+            obs = obs.reshape(-1, obs.shape[-1])
+            with model.autocast():
+                q = th.cat(model.critic(obs, model.policy_action(obs)), dim=1).float()
+            scores.append(q.reshape(len(block), n_states, -1).mean(dim=1))
         self.n_evaluations += len(designs) * n_states
         return th.cat(scores).cpu().numpy().astype(np.float64)
