@@ -16,6 +16,12 @@ error messages read; :func:`register_sampler` adds one. ``gp-ucb`` (the paper's 
 (slower; kept as the reference). kappa = 2.576 as in the official code's ``bayes_opt`` (the
 paper's kappa^1/2 is our kappa).
 
+What a surrogate-based search (``needs_surrogate``: ``bo``, ``pso``) sees can be guarded by
+the config's ``design_guard``, a key of :data:`c2algos.codesign.guard.DESIGN_GUARDS` (the twin
+critics' lower bound, a TuRBO trust region around the best design so far): the loop hands the
+search a guarded objective and box in its :class:`SearchRequest`, so every search of this
+registry takes every guard.
+
 The first ``n_random`` trials of every sampler are uniform random (the paper's 30 random
 exploration steps); they are asked as one batch so the surrogate scores them in one pass. The
 study runs in memory and is written to ``storage`` (for optuna-dashboard) once, at the end.
