@@ -30,7 +30,10 @@ offline model-based optimisation, where a design the data does not cover must sc
 Optimization"). The twins are the ensemble we have for free: a bootstrap ensemble of population
 critics would multiply the population's updates (the run's second largest cost) by its size, for
 a spread that, trained on the same designs, need not grow faster off the data; it is not built
-here until the pilot shows the twins' spread too small.
+here. Measured on a short Ant run (``benchmarks/surrogate_diagonal.py``), the twins do agree off
+the data: they differ by 0.1-0.2 where Q1 rises by 11 along the box's diagonal, so this guard
+alone leaves GP-UCB at the corner there; the pilot (``benchmarks/experiments/guard.toml``) says
+whether it helps in whole runs.
 
 **trust-region** (:class:`TrustRegion`): TuRBO's trust region (Eriksson et al. 2019, "Scalable
 Global Optimization via Local Bayesian Optimization", Algorithm 1): the search runs in a box of
