@@ -2,7 +2,9 @@
 
 Importing the package registers the MuJoCo envs ``C2HalfCheetah-v0``, ``C2Ant-v0``,
 ``C2Hopper-v0``, ``C2Walker2d-v0``, ``C2Swimmer-v0``, ``C2Humanoid-v0`` and the PyBullet
-``C2Quadruped-v0``. ``gymnasium.make("c2envs:C2Ant-v0")`` imports it by itself. Without a
+``C2Quadruped-v0``, and their mixed-space variants ``C2HalfCheetahMixed-v0``,
+``C2AntMixed-v0`` and ``C2QuadrupedMixed-v0`` (stepped limbs, catalogue motors: see
+:mod:`c2envs.mixed`). ``gymnasium.make("c2envs:C2Ant-v0")`` imports it by itself. Without a
 display and without ``MUJOCO_GL``, importing it sets ``MUJOCO_GL`` to ``egl`` (or ``osmesa``)
 so that ``render_mode="rgb_array"`` works headless (see :mod:`c2envs.rendering`), and, unless
 a warning handler is set, routes MuJoCo's warnings to the ``c2envs.mujoco`` logger instead of
@@ -16,7 +18,7 @@ from gymnasium.envs.registration import register, registry
 
 from c2envs.morph_env import DESIGN_WRAPPERS, make_morph_env, register_morph_env
 from c2envs.morph_spec import MorphSpec, MorphSpecError, load_morph_spec
-from c2envs.morphology import MorphologyMixin, MorphWrapper
+from c2envs.morphology import DesignVariable, MixedBox, MorphologyMixin, MorphWrapper
 from c2envs.mujoco_log import route_mujoco_warnings
 from c2envs.rendering import set_default_gl_backend
 from c2envs.vector import design_env_fns, set_morphs
@@ -29,6 +31,8 @@ route_mujoco_warnings()
 
 __all__ = [
     "ENV_IDS",
+    "DesignVariable",
+    "MixedBox",
     "MorphSpec",
     "MorphSpecError",
     "MorphWrapper",
@@ -48,6 +52,10 @@ _ENTRY_POINTS = {
     "C2Swimmer-v0": "c2envs.swimmer:C2SwimmerEnv",
     "C2Humanoid-v0": "c2envs.humanoid:C2HumanoidEnv",
     "C2Quadruped-v0": "c2envs.quadruped:C2QuadrupedEnv",
+    # Mixed design spaces: stepped limbs and catalogue motors (c2envs.mixed).
+    "C2HalfCheetahMixed-v0": "c2envs.mixed:C2HalfCheetahMixedEnv",
+    "C2AntMixed-v0": "c2envs.mixed:C2AntMixedEnv",
+    "C2QuadrupedMixed-v0": "c2envs.mixed:C2QuadrupedMixedEnv",
 }
 ENV_IDS = tuple(_ENTRY_POINTS)
 

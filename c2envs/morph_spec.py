@@ -31,6 +31,33 @@ can scale, each by its factor ``f``:
                 attached) is scaled about the pivot of the parent body
 ==============  ==============================================================================
 
+An entry may also drive motors: ``actuators = ["bthigh"]`` names actuators (or, for an
+actuator without a name as in ``ant.xml``, the joint it drives) whose gear (the torque per
+unit of control) is multiplied by ``f``.
+
+**Stepped and categorical parameters.** ``step = 0.1`` makes a parameter *stepped*: its
+factors are ``low, low + step, ..., high`` (a whole number of steps, 1 among them), like
+limbs from a catalogue of parts. ``choices`` makes it *categorical*: a catalogue of motors,
+each ``{name = ..., gear = g, mass = m}``, of which a design picks one by its index
+(``0 .. K-1``, in the catalogue's order; ``default`` names the stock choice, default the
+first)::
+
+    [bthigh_motor]
+    actuators = ["bthigh"]       # a categorical drives actuators only
+    default = "stock"
+    choices = [
+        {name = "light", gear = 0.7, mass = 0.9},
+        {name = "stock", gear = 1.0, mass = 1.0},
+        {name = "strong", gear = 1.4, mass = 1.2},
+    ]
+
+A choice multiplies the gear of each of its actuators by ``gear`` and the mass (and inertia:
+the density of its geoms, or their explicit mass) of the body that each actuator's joint
+moves, where the motor sits, by ``mass``. The control range is kept, so the action space is
+the same for every design; the motor's strength is its gear. Both factors are in
+``(0, inf)``. See :class:`~c2envs.morphology.DesignVariable` for how the design vector and
+the observation carry each kind (:attr:`MorphSpec.variables`).
+
 The *pivot* of a body is the anchor of its first hinge or ball joint (the point the limb
 turns about), or the body's origin if it has none; scaling about it keeps the limb on its
 joint, and moving the child bodies with the scaled segment keeps them attached to its end.
@@ -59,6 +86,8 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from c2envs.morphology import DesignVariable
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
@@ -68,8 +97,9 @@ else:  # pragma: no cover
 GeomRef = str | tuple[str, int]
 
 DEFAULT_BOUNDS = (0.5, 1.5)
-_OPERATIONS = ("capsules", "radii", "boxes", "geoms", "bodies", "joints")
-_KEYS = ("bounds", "tie", *_OPERATIONS)
+_OPERATIONS = ("capsules", "radii", "boxes", "geoms", "bodies", "joints", "actuators")
+_KEYS = ("bounds", "tie", "step", "choices", "default", *_OPERATIONS)
+_CHOICE_KEYS = ("name", "gear", "mass")
 _AXES = {"x": 0, "y": 1, "z": 2}
 
 _G = mujoco.mjtGeom
@@ -80,6 +110,15 @@ _PIVOT_JOINTS = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_BAL
 
 class MorphSpecError(ValueError):
     """A morph spec that cannot be used; the message names the entry."""
+
+
+@dataclass(frozen=True)
+class Choice:
+    """One entry of a categorical parameter's catalogue: what it multiplies."""
+
+    name: str
+    gear: float = 1.0  # factor on the gear of the entry's actuators
+    mass: float = 1.0  # factor on the mass of the bodies those actuators' joints move
 
 
 @dataclass(frozen=True)
@@ -95,6 +134,15 @@ class MorphEntry:
     geoms: tuple[GeomRef, ...] = ()
     bodies: tuple[str, ...] = ()
     joints: tuple[str, ...] = ()
+    actuators: tuple[str, ...] = ()
+    step: float | None = None
+    choices: tuple[Choice, ...] = ()
+    default: int = 0  # a categorical's stock choice
+
+    @property
+    def kind(self) -> str:
+        """``continuous``, ``stepped`` or ``categorical``."""
+        return "categorical" if self.choices else "stepped" if self.step else "continuous"
 
 
 @dataclass(frozen=True)
@@ -131,8 +179,15 @@ class MorphSpec:
             table: dict[str, Any] = {}
             if e.tie is not None:
                 table["tie"] = e.tie
+            elif e.choices:
+                table["default"] = e.choices[e.default].name
+                table["choices"] = [
+                    {"name": c.name, "gear": c.gear, "mass": c.mass} for c in e.choices
+                ]
             elif e.bounds != DEFAULT_BOUNDS:
                 table["bounds"] = list(e.bounds)
+            if e.step is not None:
+                table["step"] = e.step
             for key in ("capsules", "radii", "geoms"):
                 if getattr(e, key):
                     table[key] = [_geom_ref_out(r) for r in getattr(e, key)]
@@ -140,7 +195,7 @@ class MorphSpec:
                 table["boxes"] = [
                     {**_geom_ref_table(r), "axis": "xyz"[axis]} for r, axis in e.boxes
                 ]
-            for key in ("bodies", "joints"):
+            for key in ("bodies", "joints", "actuators"):
                 if getattr(e, key):
                     table[key] = list(getattr(e, key))
             out[e.name] = table
@@ -153,12 +208,43 @@ class MorphSpec:
         return tuple(e.name for e in self.entries if e.tie is None)
 
     @property
+    def variables(self) -> tuple[DesignVariable, ...]:
+        """The design parameters as :class:`~c2envs.morphology.DesignVariable` (kind, range,
+        allowed values, default), in spec order."""
+        out = []
+        for e in self.entries:
+            if e.tie is not None:
+                continue
+            if e.choices:
+                out.append(
+                    DesignVariable(
+                        e.name,
+                        "categorical",
+                        choices=tuple(c.name for c in e.choices),
+                        default=float(e.default),
+                    )
+                )
+            else:
+                kind = "stepped" if e.step is not None else "continuous"
+                out.append(DesignVariable(e.name, kind, e.bounds[0], e.bounds[1], e.step))
+        return tuple(out)
+
+    @property
+    def is_mixed(self) -> bool:
+        """Whether any parameter is stepped or categorical."""
+        return any(e.kind != "continuous" for e in self.entries if e.tie is None)
+
+    @property
     def low(self) -> NDArray[np.float64]:
-        return np.array([e.bounds[0] for e in self.entries if e.tie is None])
+        return np.array([v.low for v in self.variables])
 
     @property
     def high(self) -> NDArray[np.float64]:
-        return np.array([e.bounds[1] for e in self.entries if e.tie is None])
+        return np.array([v.high for v in self.variables])
+
+    def entry(self, name: str) -> MorphEntry:
+        """The entry called ``name``."""
+        return next(e for e in self.entries if e.name == name)
 
     def parameter_index(self, entry: MorphEntry) -> int:
         """Index in the design vector of the factor that drives ``entry``."""
@@ -178,7 +264,8 @@ class MorphSpec:
         """
         edits: list[_Edit] = []
         for entry in self.entries:
-            edits += _bind_entry(entry, self.parameter_index(entry), spec, model, source)
+            driver = self.entry(entry.tie) if entry.tie is not None else entry
+            edits += _bind_entry(entry, self.parameter_index(entry), spec, model, source, driver)
         _check_no_overlap(edits, model)
         return Bound(self, tuple(edits))
 
@@ -220,9 +307,21 @@ def _parse_entry(name: Any, table: Any) -> MorphEntry:
         raise MorphSpecError(f"{where}: 'tie' must name a parameter, got {tie!r}")
     if tie is not None and "bounds" in table:
         raise MorphSpecError(f"{where}: a tied entry takes the bounds of {tie!r}; drop 'bounds'")
+    for key in ("step", "choices", "default"):
+        if tie is not None and key in table:
+            raise MorphSpecError(f"{where}: a tied entry takes the {key!r} of {tie!r}; drop it")
+    choices, default = _parse_choices(where, table)
+    if choices:
+        other = [k for k in table if k in (*_OPERATIONS, "bounds", "step") and k != "actuators"]
+        if other:
+            raise MorphSpecError(
+                f"{where}: a categorical entry ('choices') drives 'actuators' only; drop {other}"
+            )
+    bounds = _parse_bounds(where, table.get("bounds", DEFAULT_BOUNDS))
+    step = _parse_step(where, table.get("step"), bounds)
     return MorphEntry(
         name=name,
-        bounds=_parse_bounds(where, table.get("bounds", DEFAULT_BOUNDS)),
+        bounds=bounds,
         tie=tie,
         capsules=tuple(_parse_geom(where, "capsules", r) for r in _items(where, table, "capsules")),
         radii=tuple(_parse_geom(where, "radii", r) for r in _items(where, table, "radii")),
@@ -230,7 +329,72 @@ def _parse_entry(name: Any, table: Any) -> MorphEntry:
         geoms=tuple(_parse_geom(where, "geoms", r) for r in _items(where, table, "geoms")),
         bodies=tuple(_parse_name(where, "bodies", r) for r in _items(where, table, "bodies")),
         joints=tuple(_parse_name(where, "joints", r) for r in _items(where, table, "joints")),
+        actuators=tuple(
+            _parse_name(where, "actuators", r) for r in _items(where, table, "actuators")
+        ),
+        step=step,
+        choices=choices,
+        default=default,
     )
+
+
+def _parse_step(where: str, value: Any, bounds: tuple[float, float]) -> float | None:
+    if value is None:
+        return None
+    if not isinstance(value, numbers.Real) or isinstance(value, bool) or not 0 < value < math.inf:
+        raise MorphSpecError(f"{where}: 'step' must be a number in (0, inf), got {value!r}")
+    step = float(value)
+    low, high = bounds
+    for label, span in (("the range", high - low), ("1 - low", 1.0 - low)):
+        n = span / step
+        if abs(n - round(n)) > 1e-6:
+            raise MorphSpecError(
+                f"{where}: {label} of bounds {[low, high]} is not a whole number of steps of "
+                f"{step} (the grid low, low + step, ..., high must reach high and contain 1)"
+            )
+    return step
+
+
+def _parse_choices(where: str, table: Mapping[str, Any]) -> tuple[tuple[Choice, ...], int]:
+    if "choices" not in table:
+        if "default" in table:
+            raise MorphSpecError(f"{where}: 'default' names a choice; give 'choices' too")
+        return (), 0
+    items = _items(where, table, "choices")
+    if not items:
+        raise MorphSpecError(f"{where}: 'choices' lists at least one choice")
+    choices = []
+    for i, item in enumerate(items):
+        form = "{name = NAME, gear = G, mass = M}"
+        if not isinstance(item, Mapping):
+            raise MorphSpecError(f"{where}: choice {i} must be a table {form}, got {item!r}")
+        unknown = [k for k in item if k not in _CHOICE_KEYS]
+        if unknown:
+            raise MorphSpecError(
+                f"{where}: choice {i}: unknown key(s) {unknown}; allowed keys are "
+                f"{list(_CHOICE_KEYS)}"
+            )
+        name = item.get("name", str(i))
+        if not isinstance(name, str) or not name:
+            raise MorphSpecError(f"{where}: choice {i}: 'name' must be a string, got {name!r}")
+        factors = {}
+        for key in ("gear", "mass"):
+            value = item.get(key, 1.0)
+            ok = isinstance(value, numbers.Real) and not isinstance(value, bool)
+            if not ok or not 0 < value < math.inf:
+                raise MorphSpecError(
+                    f"{where}: choice {name!r}: {key!r} = {value!r} must be a factor in (0, inf)"
+                )
+            factors[key] = float(value)
+        choices.append(Choice(name, **factors))
+    names = [c.name for c in choices]
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise MorphSpecError(f"{where}: choices {duplicates} appear more than once")
+    default = table.get("default", names[0])
+    if default not in names:
+        raise MorphSpecError(f"{where}: default {default!r} is not one of the choices {names}")
+    return tuple(choices), names.index(default)
 
 
 def _items(where: str, table: Mapping[str, Any], key: str) -> Sequence[Any]:
@@ -317,6 +481,14 @@ def _check_form(entries: tuple[MorphEntry, ...]) -> None:
             )
         if not any(getattr(e, key) for key in _OPERATIONS):
             raise MorphSpecError(f"{where}: scales nothing; give one of {list(_OPERATIONS)}")
+        driver = next((d for d in entries if d.name == e.tie), None)
+        if driver is not None and driver.choices:
+            other = [k for k in _OPERATIONS if getattr(e, k) and k != "actuators"]
+            if other:
+                raise MorphSpecError(
+                    f"{where}: tied to the categorical {e.tie!r}, it drives 'actuators' only; "
+                    f"drop {other}"
+                )
 
 
 def _geom_ref_table(ref: GeomRef) -> dict[str, Any]:
@@ -341,7 +513,8 @@ class _Edit:
     offset: NDArray[np.float64]  # body: joint anchor minus body origin, in the parent frame
     axis: int = -1  # box: which half-size
     direction: NDArray[np.float64] | None = None  # box: that axis in the body frame
-    compiled_id: int = -1  # geom or body id in the compiled model
+    compiled_id: int = -1  # geom, body or actuator id in the compiled model
+    factors: tuple[float, ...] | None = None  # categorical: the factor of each choice
 
 
 @dataclass(frozen=True)
@@ -355,6 +528,8 @@ class Bound:
         """Edit ``mjspec`` (a fresh copy of the pristine spec) in place for design ``factors``."""
         for edit in self.edits:
             f = float(factors[edit.param])
+            if edit.factors is not None:  # a categorical: its value is the choice's index
+                f = edit.factors[int(round(f))]
             if f == 1.0:
                 # The stock value, untouched: the default design compiles to the stock model
                 # bit for bit (p + (x - p) * 1 need not round back to x).
@@ -371,13 +546,84 @@ class Bound:
 
 
 _EDIT_KIND = {"capsules": "capsule", "radii": "radius", "boxes": "box", "geoms": "geom"}
+_JOINT_TRANSMISSION = int(mujoco.mjtTrn.mjTRN_JOINT)
+
+
+def _actuator_edits(
+    where: str,
+    entry: MorphEntry,
+    param: int,
+    spec: mujoco.MjSpec,
+    model: mujoco.MjModel,
+    source: str,
+    driver: MorphEntry,
+) -> list[_Edit]:
+    """Gear edits of the entry's actuators and, for a categorical, mass edits of the bodies
+    their joints move."""
+    zero = np.zeros(3)
+    gears = tuple(c.gear for c in driver.choices) if driver.choices else None
+    masses = tuple(c.mass for c in driver.choices) if driver.choices else None
+    edits = []
+    for name in entry.actuators:
+        actuator = _find_actuator(name, model)
+        if actuator < 0:
+            raise MorphSpecError(
+                f"{where}: no actuator named {name!r} or driving a joint {name!r} in {source}"
+            )
+        locate = ("actuator", actuator)
+        edits.append(
+            _Edit(entry.name, param, "gear", locate, zero, zero, -1, None, actuator, gears)
+        )
+        if masses is None:
+            continue
+        if int(model.actuator_trntype[actuator]) != _JOINT_TRANSMISSION:
+            raise MorphSpecError(
+                f"{where}: actuator {name!r} does not drive a joint; a motor's mass goes to the "
+                "body its joint moves"
+            )
+        joint = int(model.actuator_trnid[actuator, 0])
+        joint_name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, joint)
+        body = int(model.jnt_bodyid[joint])
+        edits.append(
+            _Edit(
+                entry.name,
+                param,
+                "mass",
+                ("joint_body", joint_name),
+                zero,
+                zero,
+                -1,
+                None,
+                body,
+                masses,
+            )
+        )
+    return edits
+
+
+def _find_actuator(name: str, model: mujoco.MjModel) -> int:
+    """The actuator called ``name``, else the one whose joint is called ``name``, else -1."""
+    actuator = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+    if actuator >= 0:
+        return actuator
+    joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+    driving = np.flatnonzero(
+        (model.actuator_trntype == _JOINT_TRANSMISSION) & (model.actuator_trnid[:, 0] == joint)
+    )
+    return int(driving[0]) if joint >= 0 and len(driving) == 1 else -1
 
 
 def _bind_entry(
-    entry: MorphEntry, param: int, spec: mujoco.MjSpec, model: mujoco.MjModel, source: str
+    entry: MorphEntry,
+    param: int,
+    spec: mujoco.MjSpec,
+    model: mujoco.MjModel,
+    source: str,
+    driver: MorphEntry | None = None,
 ) -> list[_Edit]:
     where = f"morph spec entry {entry.name!r}"
     zero = np.zeros(3)
+    driver = entry if driver is None else driver
 
     def geom_edit(key: str, ref: GeomRef, allowed: tuple[Any, ...] | None, axis: int = -1) -> _Edit:
         geom, locate = _find_geom(where, ref, spec, model, source)
@@ -420,6 +666,7 @@ def _bind_entry(
         if body < 0 or spec.body(name) is None:
             raise MorphSpecError(f"{where}: unknown body {name!r} in {source}")
         edits.append(_body_edit(where, entry, param, ("body", name), body, zero, model))
+    edits += _actuator_edits(where, entry, param, spec, model, source, driver)
     for name in entry.joints:
         joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
         if joint < 0 or spec.joint(name) is None:
@@ -442,13 +689,19 @@ def _check_no_overlap(edits: list[_Edit], model: mujoco.MjModel) -> None:
         key = (value, edit.compiled_id, edit.axis)
         if key in owners:
             first = owners[key]
-            obj = mujoco.mjtObj.mjOBJ_BODY if value == "body" else mujoco.mjtObj.mjOBJ_GEOM
+            obj = {
+                "body": mujoco.mjtObj.mjOBJ_BODY,
+                "mass": mujoco.mjtObj.mjOBJ_BODY,
+                "gear": mujoco.mjtObj.mjOBJ_ACTUATOR,
+            }.get(value, mujoco.mjtObj.mjOBJ_GEOM)
             label = mujoco.mj_id2name(model, obj, edit.compiled_id) or f"#{edit.compiled_id}"
             what = {
                 "geom": "position of geom",
                 "radius": "radius of geom",
                 "box": "box size of geom",
                 "body": "position of body",
+                "gear": "gear of actuator",
+                "mass": "mass of body",
             }[value]
             raise MorphSpecError(
                 f"morph spec entry {edit.entry!r}: the {what} {label!r} is already scaled by "
@@ -529,6 +782,8 @@ def _locate(spec: mujoco.MjSpec, locate: tuple[str, Any]) -> Any:
         return spec.body(key[0]).geoms[key[1]]
     if kind == "body":
         return spec.body(key)
+    if kind == "actuator":
+        return spec.actuators[key]  # by index: ant.xml's actuators have no names
     return spec.joint(key).parent  # "joint_body"
 
 
@@ -574,7 +829,25 @@ def _apply_body(edit: _Edit, body: mujoco.MjsBody, f: float) -> None:
     body.pos = _scale_about(edit.pivot, body.pos + edit.offset, f) - edit.offset
 
 
+def _apply_gear(edit: _Edit, actuator: mujoco.MjsActuator, f: float) -> None:
+    gear = actuator.gear.copy()
+    gear[0] *= f
+    actuator.gear = gear
+
+
+def _apply_mass(edit: _Edit, body: mujoco.MjsBody, f: float) -> None:
+    # The body's geoms give its mass and inertia: scaling their density (or their explicit
+    # mass) scales both by f and keeps the centre of mass.
+    for geom in body.geoms:
+        if np.isnan(geom.mass):
+            geom.density = geom.density * f
+        else:
+            geom.mass = geom.mass * f
+
+
 _APPLY = {
+    "gear": _apply_gear,
+    "mass": _apply_mass,
     "capsule": _apply_capsule,
     "radius": _apply_radius,
     "box": _apply_box,

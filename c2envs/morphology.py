@@ -23,6 +23,18 @@ parameter, the value and the allowed range: any other shape (a 2-D design such a
 NaN, infinities, unknown names, and values outside ``morph_space`` (unless
 ``clip_morph=True``, which clips finite values instead). A refused design changes nothing.
 
+**Mixed design spaces.** A design variable is *continuous* (any value in its range, the
+default), *stepped* (``low, low + step, ..., high``: lengths from a catalogue of parts) or
+*categorical* (a catalogue of choices, such as motors; its value is the index ``0 .. K-1`` of
+the choice, so the design stays a flat float vector and the observation carries that index,
+see :class:`DesignVariable`). An env with a stepped or categorical variable has a
+:class:`MixedBox` as ``morph_space``: still a ``Box`` (the continuous relaxation, which SB3,
+the observation bounds and the searches use), whose ``sample()`` draws only valid designs,
+whose ``contains()`` checks the grid and whose ``round(m)`` gives the nearest valid design.
+A value off the grid or not in the catalogue is refused with a ``ValueError`` naming the
+variable and its allowed values (``clip_morph=True`` clips and rounds it instead). Envs whose
+variables are all continuous keep a plain ``Box``.
+
 **When a design takes effect.** ``set_morph`` (and assigning ``morph``, which calls it)
 stores the design as ``pending_morph``; the robot is rebuilt for it at the next
 ``reset()``, where it becomes ``morph``. Until then ``morph``, ``morph_dict()`` and the
@@ -60,9 +72,11 @@ being built) and call :meth:`MorphologyMixin._morph_from_reset_options` at the t
 from __future__ import annotations
 
 import functools
+import math
 import numbers
 import sys
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium
@@ -77,6 +91,160 @@ MorphLike = Sequence[float] | np.ndarray | Mapping[str, float]
 
 MORPH_LOW = 0.5
 MORPH_HIGH = 1.5
+
+#: The kinds of design variable (see :class:`DesignVariable`).
+VARIABLE_KINDS = ("continuous", "stepped", "categorical")
+# A stepped value this close to a grid point is on it (0.1 * 3 is not 0.3 in binary).
+_GRID_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class DesignVariable:
+    """One design variable: its name, kind, range and, for the discrete kinds, its values.
+
+    ==============  ================================================================
+    kind            allowed values
+    ==============  ================================================================
+    ``continuous``  any real number in ``[low, high]``
+    ``stepped``     ``low, low + step, ..., high`` (``(high - low) / step`` an integer)
+    ``categorical`` the choice indices ``0, 1, ..., len(choices) - 1``; ``choices``
+                    names them (the catalogue's entries, in order)
+    ==============  ================================================================
+
+    A categorical's value in the design vector (and in the observation) is the index of its
+    choice: an ordinal code. The Q-surrogate scores a design by writing it into the
+    observation's last entries, so the observation must carry the design vector itself; a
+    one-hot or the choice's attributes would make it longer than the design. Catalogues list
+    their choices in order of strength (gear and mass grow together), so the index is
+    monotone in each attribute and the continuous relaxation that GP-UCB and PSO search is
+    meaningful.
+    """
+
+    name: str
+    kind: str = "continuous"
+    low: float = MORPH_LOW
+    high: float = MORPH_HIGH
+    step: float | None = None
+    choices: tuple[str, ...] = ()
+    default: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in VARIABLE_KINDS:
+            raise ValueError(
+                f"design variable {self.name!r}: kind={self.kind!r}; allowed kinds are "
+                f"{list(VARIABLE_KINDS)}"
+            )
+        if self.kind == "categorical":
+            if not self.choices:
+                raise ValueError(f"design variable {self.name!r}: a categorical needs choices")
+            object.__setattr__(self, "low", 0.0)
+            object.__setattr__(self, "high", float(len(self.choices) - 1))
+        if self.kind == "stepped":
+            step = self.step
+            if step is None or not (0.0 < step < math.inf):
+                raise ValueError(
+                    f"design variable {self.name!r}: step = {step} must be in (0, inf)"
+                )
+            n = (self.high - self.low) / step
+            if abs(n - round(n)) > 1e-6:
+                raise ValueError(
+                    f"design variable {self.name!r}: the range [{self.low}, {self.high}] is not "
+                    f"a whole number of steps of {step}"
+                )
+        values = self.values
+        if values is not None and not np.any(np.abs(values - self.default) <= _GRID_TOLERANCE):
+            raise ValueError(
+                f"design variable {self.name!r}: the default {self.default} is not one of its "
+                f"allowed values {self.allowed_text()}"
+            )
+
+    @property
+    def values(self) -> np.ndarray | None:
+        """The allowed values of a stepped or categorical variable (``None``: continuous)."""
+        if self.kind == "categorical":
+            return np.arange(len(self.choices), dtype=np.float64)
+        if self.kind == "stepped":
+            n = int(round((self.high - self.low) / self.step))
+            return np.round(self.low + self.step * np.arange(n + 1), 12)
+        return None
+
+    def nearest(self, value: float) -> float:
+        """The allowed value nearest to ``value`` (clipped to the range first)."""
+        value = float(np.clip(value, self.low, self.high))
+        values = self.values
+        if values is None:
+            return value
+        return float(values[int(np.argmin(np.abs(values - value)))])
+
+    def allows(self, value: float) -> bool:
+        """Whether ``value`` is one of the allowed values."""
+        if not self.low <= value <= self.high:
+            return False
+        values = self.values
+        return values is None or bool(np.any(np.abs(values - value) <= _GRID_TOLERANCE))
+
+    def allowed_text(self) -> str:
+        """The allowed values in words, for error messages."""
+        if self.kind == "categorical":
+            return ", ".join(f"{i} ({name})" for i, name in enumerate(self.choices))
+        if self.kind == "stepped":
+            return f"{self.low} to {self.high} in steps of {self.step}"
+        return f"[{self.low}, {self.high}]"
+
+
+class MixedBox(spaces.Box):
+    """A design space with stepped or categorical variables, as a ``Box`` with rounding.
+
+    It is the ``Box`` of the continuous relaxation (``low``, ``high``: a categorical spans
+    ``[0, K - 1]``), so everything that reads a ``Box`` keeps working, with:
+
+    * ``sample()``: a valid design (uniform over each variable's allowed values);
+    * ``contains(m)``: inside the box *and* on every variable's grid;
+    * ``round(m)``: the nearest valid design (clipped, then each variable rounded to its
+      nearest allowed value or catalogue index);
+    * ``variables``: the :class:`DesignVariable` of each dimension.
+    """
+
+    def __init__(self, variables: Sequence[DesignVariable], seed: Any = None) -> None:
+        self.variables = tuple(variables)
+        super().__init__(
+            low=np.array([v.low for v in self.variables], dtype=np.float64),
+            high=np.array([v.high for v in self.variables], dtype=np.float64),
+            dtype=np.float64,
+            seed=seed,
+        )
+
+    def sample(self, mask: Any = None, probability: Any = None) -> np.ndarray:
+        out = np.empty(len(self.variables), dtype=np.float64)
+        for i, v in enumerate(self.variables):
+            values = v.values
+            if values is None:
+                out[i] = self.np_random.uniform(v.low, v.high)
+            else:
+                out[i] = values[self.np_random.integers(len(values))]
+        return out
+
+    def contains(self, x: Any) -> bool:
+        if not super().contains(x):
+            return False
+        vec = np.asarray(x, dtype=np.float64)
+        return all(v.allows(float(vec[i])) for i, v in enumerate(self.variables))
+
+    def round(self, x: Any) -> np.ndarray:
+        """The nearest valid design to ``x`` (a ``[d]`` or ``[K, d]`` array)."""
+        arr = np.array(x, dtype=np.float64)
+        flat = arr.reshape(-1, len(self.variables))
+        for i, v in enumerate(self.variables):
+            values = v.values
+            column = np.clip(flat[:, i], v.low, v.high)
+            if values is not None:
+                column = values[np.argmin(np.abs(column[:, None] - values[None, :]), axis=1)]
+            flat[:, i] = column
+        return flat.reshape(arr.shape)
+
+    def __repr__(self) -> str:
+        kinds = ", ".join(f"{v.name}: {v.kind}" for v in self.variables)
+        return f"MixedBox({kinds})"
 
 
 class MorphologyMixin:
@@ -105,16 +273,31 @@ class MorphologyMixin:
         low: float = MORPH_LOW,
         high: float = MORPH_HIGH,
         clip_morph: bool = False,
+        variables: Sequence[DesignVariable] | None = None,
     ) -> None:
-        """Set up the design space; ``morph`` (default: all ones) is validated here."""
+        """Set up the design space; ``morph`` (default: all ones) is validated here.
+
+        ``variables`` (one :class:`DesignVariable` per name) declares stepped and categorical
+        variables; with any of them the space is a :class:`MixedBox` and the default design
+        is the variables' defaults. All continuous (or ``None``): a ``Box(low, high)``.
+        """
         self.morph_names = tuple(names)
         n = len(self.morph_names)
-        self.morph_space = spaces.Box(
-            low=np.full(n, low, dtype=np.float64),
-            high=np.full(n, high, dtype=np.float64),
-            dtype=np.float64,
-        )
-        self.default_morph = np.ones(n, dtype=np.float64)
+        if variables is not None and any(v.kind != "continuous" for v in variables):
+            if tuple(v.name for v in variables) != self.morph_names:
+                raise ValueError(
+                    f"design variables {[v.name for v in variables]} do not match the names "
+                    f"{list(self.morph_names)}"
+                )
+            self.morph_space = MixedBox(variables)
+            self.default_morph = np.array([v.default for v in variables], dtype=np.float64)
+        else:
+            self.morph_space = spaces.Box(
+                low=np.full(n, low, dtype=np.float64),
+                high=np.full(n, high, dtype=np.float64),
+                dtype=np.float64,
+            )
+            self.default_morph = np.ones(n, dtype=np.float64)
         self.clip_morph = bool(clip_morph)
         self._morph = self.default_morph.copy()
         self._pending_morph = None
@@ -186,9 +369,33 @@ class MorphologyMixin:
                 if not self.clip_morph:
                     raise ValueError(
                         f"morphology parameter {name!r} = {vec[i]} is outside the allowed "
-                        f"range [{low[i]}, {high[i]}]"
+                        f"range [{low[i]}, {high[i]}]{self._allowed_values_text(i)}"
                     )
                 vec[i] = np.clip(vec[i], low[i], high[i])
+        if isinstance(self.morph_space, MixedBox):
+            vec = self._on_grid(vec)
+        return vec
+
+    def _allowed_values_text(self, i: int) -> str:
+        """``"; allowed values are ..."`` for a stepped or categorical parameter, else ``""``."""
+        if not isinstance(self.morph_space, MixedBox):
+            return ""
+        var = self.morph_space.variables[i]
+        return "" if var.kind == "continuous" else f"; allowed values are {var.allowed_text()}"
+
+    def _on_grid(self, vec: np.ndarray) -> np.ndarray:
+        """``vec`` with each stepped or categorical value exactly on its grid, or ValueError
+        (with ``clip_morph``, rounded to the nearest allowed value instead)."""
+        for i, var in enumerate(self.morph_space.variables):
+            if var.kind == "continuous":
+                continue
+            if not var.allows(float(vec[i])) and not self.clip_morph:
+                what = "a catalogue choice" if var.kind == "categorical" else "on its grid"
+                raise ValueError(
+                    f"morphology parameter {var.name!r} = {vec[i]} is not {what}; allowed "
+                    f"values are {var.allowed_text()}"
+                )
+            vec[i] = var.nearest(float(vec[i]))
         return vec
 
     def morph_problem(self, value: MorphLike) -> str | None:

@@ -182,7 +182,12 @@ class MujocoMorphologyMixin(MorphologyMixin):
     ) -> None:
         spec = self.morph_spec
         self._init_morphology(
-            spec.names, morph, low=spec.low, high=spec.high, clip_morph=clip_morph
+            spec.names,
+            morph,
+            low=spec.low,
+            high=spec.high,
+            clip_morph=clip_morph,
+            variables=spec.variables,
         )
         if mass_model not in MASS_MODELS:
             raise ValueError(f"mass_model={mass_model!r}; allowed values are {list(MASS_MODELS)}")

@@ -345,7 +345,12 @@ class CoDesign:
             source, morph = "initial", self._initial_design(iteration, rng)
         else:
             source, morph = search.source, search.propose(request)
-        morph = self.env.unwrapped.validate_morph(np.clip(morph, self.space.low, self.space.high))
+        morph = np.clip(morph, self.space.low, self.space.high)
+        if callable(getattr(self.space, "round", None)):
+            # A mixed space (c2envs' MixedBox: stepped or categorical variables): the nearest
+            # valid design, so random and initial draws are on the grid too.
+            morph = self.space.round(morph)
+        morph = self.env.unwrapped.validate_morph(morph)
         predicted = None if surrogate is None else float(surrogate(morph[None])[0])
         self.progress.search_s = time.perf_counter() - start
         self.progress.study_save_s = request.timing_s.get("save", 0.0)

@@ -299,3 +299,23 @@ for _spec in (
     ),
 ):
     register_method(_spec)
+
+# Methods of the mixed-space experiment (benchmarks/experiments/mixed.toml): C2's networks with
+# each search of c2algos.codesign.mixed_search.
+for _spec in (
+    MethodSpec("c2_rf", "C2 with random-forest BO (mixed spaces)", "adaptive_bc", "td3bc", "rf-bo"),
+    MethodSpec(
+        "c2_rounded", "C2 with GP-UCB rounded to the grid", "adaptive_bc", "td3bc", "bo-rounded"
+    ),
+    MethodSpec(
+        "c2_tpe_mixed", "C2 with TPE on the native mixed space", "adaptive_bc", "td3bc", "tpe-mixed"
+    ),
+    MethodSpec(
+        "random_grid",
+        "C2 networks, uniformly random valid designs",
+        "adaptive_bc",
+        "td3bc",
+        "random-grid",
+    ),
+):
+    register_method(_spec)
