@@ -316,3 +316,11 @@ def test_mixed_searches_are_registered() -> None:
 def test_the_registered_ids() -> None:
     for env_id in MIXED_IDS:
         assert env_id in c2envs.ENV_IDS and gym.spec(env_id).max_episode_steps == 1000
+
+
+def test_rf_bo_without_scikit_learn_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    monkeypatch.setitem(sys.modules, "sklearn.ensemble", None)  # as if it were not installed
+    with pytest.raises(ImportError, match=r"pip install 'c2-codesign\[rf\]'"):
+        rf_bo_search(_objective, _space(), seed=0, n_random=2, n_guided=1)
