@@ -2,9 +2,9 @@
 
 Importing the package registers the MuJoCo envs ``C2HalfCheetah-v0``, ``C2Ant-v0``,
 ``C2Hopper-v0``, ``C2Walker2d-v0``, ``C2Swimmer-v0``, ``C2Humanoid-v0`` and the PyBullet
-``C2Quadruped-v0``, and their mixed-space variants ``C2HalfCheetahMixed-v0``,
-``C2AntMixed-v0`` and ``C2QuadrupedMixed-v0`` (stepped limbs, catalogue motors: see
-:mod:`c2envs.mixed`). ``gymnasium.make("c2envs:C2Ant-v0")`` imports it by itself. Without a
+``C2Quadruped-v0``, and (``MIXED_ENV_IDS``) their mixed-space variants
+``C2HalfCheetahMixed-v0``, ``C2AntMixed-v0`` and ``C2QuadrupedMixed-v0`` (stepped limbs,
+catalogue motors: see :mod:`c2envs.mixed`). ``gymnasium.make("c2envs:C2Ant-v0")`` imports it by itself. Without a
 display and without ``MUJOCO_GL``, importing it sets ``MUJOCO_GL`` to ``egl`` (or ``osmesa``)
 so that ``render_mode="rgb_array"`` works headless (see :mod:`c2envs.rendering`), and, unless
 a warning handler is set, routes MuJoCo's warnings to the ``c2envs.mujoco`` logger instead of
@@ -31,6 +31,7 @@ route_mujoco_warnings()
 
 __all__ = [
     "ENV_IDS",
+    "MIXED_ENV_IDS",
     "DesignVariable",
     "MixedBox",
     "MorphSpec",
@@ -52,14 +53,18 @@ _ENTRY_POINTS = {
     "C2Swimmer-v0": "c2envs.swimmer:C2SwimmerEnv",
     "C2Humanoid-v0": "c2envs.humanoid:C2HumanoidEnv",
     "C2Quadruped-v0": "c2envs.quadruped:C2QuadrupedEnv",
-    # Mixed design spaces: stepped limbs and catalogue motors (c2envs.mixed).
+}
+ENV_IDS = tuple(_ENTRY_POINTS)
+# Mixed design spaces: stepped limbs and catalogue motors (c2envs.mixed). Apart from ENV_IDS,
+# whose envs take any design in their box (the contract tests and env pages iterate them).
+_MIXED_ENTRY_POINTS = {
     "C2HalfCheetahMixed-v0": "c2envs.mixed:C2HalfCheetahMixedEnv",
     "C2AntMixed-v0": "c2envs.mixed:C2AntMixedEnv",
     "C2QuadrupedMixed-v0": "c2envs.mixed:C2QuadrupedMixedEnv",
 }
-ENV_IDS = tuple(_ENTRY_POINTS)
+MIXED_ENV_IDS = tuple(_MIXED_ENTRY_POINTS)
 
-for _env_id, _entry_point in _ENTRY_POINTS.items():
+for _env_id, _entry_point in {**_ENTRY_POINTS, **_MIXED_ENTRY_POINTS}.items():
     if _env_id not in registry:
         register(
             id=_env_id,

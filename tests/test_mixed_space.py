@@ -18,7 +18,7 @@ from c2envs.mixed import MOTORS, SERVOS
 from c2envs.morph_spec import MorphSpec, MorphSpecError
 from c2envs.morphology import DesignVariable, MixedBox
 
-MIXED_IDS = ["C2HalfCheetahMixed-v0", "C2AntMixed-v0", "C2QuadrupedMixed-v0"]
+MIXED_IDS = list(c2envs.MIXED_ENV_IDS)
 STRONG, LIGHT = 2.0, 0.0
 
 
@@ -314,8 +314,9 @@ def test_mixed_searches_are_registered() -> None:
 
 
 def test_the_registered_ids() -> None:
+    assert MIXED_IDS == ["C2HalfCheetahMixed-v0", "C2AntMixed-v0", "C2QuadrupedMixed-v0"]
     for env_id in MIXED_IDS:
-        assert env_id in c2envs.ENV_IDS and gym.spec(env_id).max_episode_steps == 1000
+        assert env_id not in c2envs.ENV_IDS and gym.spec(env_id).max_episode_steps == 1000
 
 
 def test_rf_bo_without_scikit_learn_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -301,7 +301,9 @@ for _spec in (
     register_method(_spec)
 
 # Methods of the mixed-space experiment (benchmarks/experiments/mixed.toml): C2's networks with
-# each search of c2algos.codesign.mixed_search.
+# each search of c2algos.codesign.mixed_search (importing it registers its searches).
+import c2algos.codesign.mixed_search  # noqa: E402, F401
+
 for _spec in (
     MethodSpec("c2_rf", "C2 with random-forest BO (mixed spaces)", "adaptive_bc", "td3bc", "rf-bo"),
     MethodSpec(

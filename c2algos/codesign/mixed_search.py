@@ -21,6 +21,9 @@ search           how it proposes a design
 ``random-grid``  a uniformly random valid design (each variable uniform over its values)
 ===============  ===============================================================================
 
+Importing this module registers them in :data:`~c2algos.codesign.search.SEARCHES`
+(:mod:`c2algos.codesign.methods` imports it, before the methods that name them).
+
 Each uses the config's budget like ``bo``: ``search_random_steps`` random designs scored as
 one batch, then ``search_bo_steps`` guided ones (PSO: ``pso_particles`` x
 ``pso_iterations``); ``ucb_kappa`` is the exploration weight of ``rf-bo``. The design space
@@ -45,6 +48,7 @@ from c2algos.codesign.search import (
     SearchSpec,
     optuna_search,
     pso_search,
+    register_search,
 )
 
 __all__ = [
@@ -330,7 +334,7 @@ def _random_grid(r: SearchRequest) -> np.ndarray:
     return space_of(r).sample(r.rng, 1)[0]
 
 
-#: The mixed-space searches (registered in :data:`~c2algos.codesign.search.SEARCHES`).
+#: The mixed-space searches (registered in :data:`~c2algos.codesign.search.SEARCHES` below).
 MIXED_SEARCHES = (
     SearchSpec(
         "bo-rounded",
@@ -368,3 +372,6 @@ MIXED_SEARCHES = (
         _random_grid,
     ),
 )
+
+for _search in MIXED_SEARCHES:
+    register_search(_search)

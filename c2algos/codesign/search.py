@@ -578,9 +578,3 @@ for _search in (
     ),
 ):
     register_search(_search)
-
-# The searches on mixed (stepped / categorical) design spaces: c2algos.codesign.mixed_search.
-from c2algos.codesign.mixed_search import MIXED_SEARCHES  # noqa: E402
-
-for _search in MIXED_SEARCHES:
-    register_search(_search)
