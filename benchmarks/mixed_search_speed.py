@@ -31,7 +31,8 @@ from c2algos.codesign.surrogate import QSurrogate
 from c2algos.td3bc import TD3BC
 from c2bench.profiles import load_profile
 
-SEARCH_NAMES = ("bo-rounded", "pso-rounded", "tpe-mixed", "rf-bo", "random-grid")
+# The mixed searches, and "bo" and "pso" (the loop rounds their design) as the baselines.
+SEARCH_NAMES = ("bo", "bo-rounded", "tpe-mixed", "rf-bo", "random-grid", "pso", "pso-rounded")
 
 
 def cpu_name() -> str:
@@ -78,7 +79,8 @@ def main(argv: list[str] | None = None) -> int:
             start = time.perf_counter()
             design = SEARCHES[name].propose(request)
             times.append(time.perf_counter() - start)
-            valid &= bool(space.contains(design))
+            if name not in ("bo", "pso"):  # these two leave the rounding to the loop
+                valid &= bool(space.contains(design))
         rows.append(
             {
                 "search": name,

@@ -322,6 +322,48 @@ def test_the_registered_ids() -> None:
 def test_rf_bo_without_scikit_learn_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
     import sys
 
-    monkeypatch.setitem(sys.modules, "sklearn.ensemble", None)  # as if it were not installed
+    monkeypatch.setitem(sys.modules, "sklearn.tree", None)  # as if it were not installed
     with pytest.raises(ImportError, match=r"pip install 'c2-codesign\[rf\]'"):
         rf_bo_search(_objective, _space(), seed=0, n_random=2, n_guided=1)
+
+
+TINY = {
+    "episode_length": 30,
+    "design_iterations": 4,
+    "n_initial_designs": 2,
+    "initial_episodes": 1,
+    "episodes_per_design": 1,
+    "net_arch": [16, 16],
+    "batch_size": 16,
+    "ind_updates_per_episode": 5,
+    "pop_updates_per_episode": 5,
+    "search_random_steps": 3,
+    "search_bo_steps": 2,
+    "surrogate_states": 4,
+    "eval_episodes": 1,
+}
+
+
+@pytest.mark.parametrize("method", ["c2_rf", "c2"])
+def test_a_co_design_run_records_valid_designs_that_replay(method: str, tmp_path, capsys) -> None:
+    import json
+
+    from c2bench.cli import main as c2_main
+
+    out = tmp_path / "run"
+    argv = ["run", "--env", "C2HalfCheetahMixed-v0", "--method", method, "--profile", "smoke"]
+    argv += ["--seed", "0", "--out", str(out), "--no-progress"]
+    for key, value in TINY.items():
+        argv += ["--override", f"{key}={json.dumps(value)}"]
+    assert c2_main(argv) == 0
+    env = make("C2HalfCheetahMixed-v0")
+    space = env.unwrapped.morph_space
+    rows = [json.loads(line) for line in (out / "designs.jsonl").read_text().splitlines()]
+    assert len(rows) == 4 and {r["source"] for r in rows} >= {"initial", "optimized"}
+    for row in rows:
+        design = [row["morph"][name] for name in env.unwrapped.morph_names]
+        assert space.contains(np.array(design)), design
+    capsys.readouterr()
+    assert c2_main(["eval", str(out), "--design", "3"]) == 0
+    replay = capsys.readouterr().out
+    assert f"return {rows[3]['eval_return']:.4f}" in replay

@@ -15,7 +15,7 @@ search           how it proposes a design
 ``tpe-mixed``    Optuna's TPE on the native space (``suggest_float(step=...)`` for stepped,
                  ``suggest_categorical`` for categorical variables), ask/tell
 ``rf-bo``        random-forest BO as the paper proposes ("replacing GP-BO with random-forest BO"):
-                 a SMAC-style random forest (scikit-learn, the ``[rf]`` extra), mean and spread
+                 a SMAC-style random forest (scikit-learn's trees, the ``[rf]`` extra), mean and spread
                  across its trees, UCB ``mean + kappa * std`` maximised over random valid
                  designs and the one-step neighbours of the best ones
 ``random-grid``  a uniformly random valid design (each variable uniform over its values)
@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import functools
 import json
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -247,24 +246,44 @@ def _tpe(r: SearchRequest) -> np.ndarray:
     return design
 
 
-def _forest(seed: int) -> Any:
-    try:
-        from sklearn.ensemble import RandomForestRegressor
-    except ImportError:
-        raise ImportError(
-            "the rf-bo design search needs scikit-learn: pip install 'c2-codesign[rf]'"
-        ) from None
-    # SMAC3's random forest: bootstrapped trees, 5/6 of the features per split, leaves of at
-    # least 3 samples (min_samples_split=3, min_samples_leaf=3).
-    return RandomForestRegressor(
-        n_estimators=RF_TREES,
-        max_features=5 / 6,
-        min_samples_split=3,
-        min_samples_leaf=3,
-        bootstrap=True,
-        n_jobs=1,
-        random_state=seed % 2**32,
-    )
+class _Forest:
+    """SMAC3's random forest on scikit-learn's trees: :data:`RF_TREES` regression trees, each
+    on a bootstrap sample, 5/6 of the features tried per split, leaves of at least 3 samples.
+
+    The trees are fitted directly (``check_input=False``) rather than through
+    ``RandomForestRegressor``, whose per-tree cloning and input checks cost several times the
+    fit of a tree on a few dozen designs.
+    """
+
+    def __init__(self, seed: int) -> None:
+        try:
+            from sklearn.tree import DecisionTreeRegressor
+        except ImportError:
+            raise ImportError(
+                "the rf-bo design search needs scikit-learn: pip install 'c2-codesign[rf]'"
+            ) from None
+        self.rng = np.random.default_rng(seed)
+        self.trees = [
+            DecisionTreeRegressor(
+                max_features=5 / 6,
+                min_samples_split=3,
+                min_samples_leaf=3,
+                random_state=(seed + i) % 2**32,
+            )
+            for i in range(RF_TREES)
+        ]
+
+    def fit(self, x: np.ndarray, y: np.ndarray) -> None:
+        x = np.ascontiguousarray(x, dtype=np.float32)
+        y = np.ascontiguousarray(y, dtype=np.float64)
+        for tree in self.trees:
+            rows = self.rng.integers(len(x), size=len(x))
+            tree.fit(x[rows], y[rows], check_input=False)
+
+    def predictions(self, x: np.ndarray) -> np.ndarray:
+        """Each tree's prediction, ``[trees, K]``."""
+        x = np.ascontiguousarray(x, dtype=np.float32)
+        return np.stack([tree.tree_.predict(x)[:, 0] for tree in self.trees])
 
 
 def rf_bo_search(
@@ -288,7 +307,7 @@ def rf_bo_search(
         The best design, its value, every scored design and every value.
     """
     rng = np.random.default_rng(seed)
-    forest = _forest(seed)
+    forest = _Forest(seed)
     span = np.where(space.high > space.low, space.high - space.low, 1.0)
 
     def unit(x: np.ndarray) -> np.ndarray:
@@ -306,7 +325,7 @@ def rf_bo_search(
         if not fresh.any():
             break  # every candidate scored already (a tiny space)
         candidates = candidates[fresh]
-        per_tree = np.stack([tree.predict(unit(candidates)) for tree in forest.estimators_])
+        per_tree = forest.predictions(unit(candidates))
         ucb = per_tree.mean(axis=0) + kappa * per_tree.std(axis=0)
         chosen = candidates[int(np.argmax(ucb))][None]
         designs = np.concatenate([designs, chosen])
@@ -317,7 +336,6 @@ def rf_bo_search(
 
 def _rf_bo(r: SearchRequest) -> np.ndarray:
     cfg = r.config
-    start = time.perf_counter()
     design, *_ = rf_bo_search(
         r.surrogate,
         space_of(r),
@@ -326,7 +344,6 @@ def _rf_bo(r: SearchRequest) -> np.ndarray:
         n_guided=cfg.search_bo_steps,
         kappa=cfg.ucb_kappa,
     )
-    r.timing_s["rf_bo"] = time.perf_counter() - start
     return design
 
 
