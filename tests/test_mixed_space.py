@@ -341,6 +341,7 @@ TINY = {
     "search_bo_steps": 2,
     "surrogate_states": 4,
     "eval_episodes": 1,
+    "probe_designs": 2,  # held-out designs tried zero-shot: on the grid too
 }
 
 

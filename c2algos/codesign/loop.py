@@ -202,8 +202,13 @@ class CoDesign:
         self.progress = Progress()
         self.probe = None
         if config.probe_designs:
+            held_out = probe_designs(
+                config.env_id, self.space.low, self.space.high, config.probe_designs
+            )
+            if callable(getattr(self.space, "round", None)):  # a mixed space: on its grid
+                held_out = self.space.round(held_out)
             self.probe = SurrogateProbe(
-                probe_designs(config.env_id, self.space.low, self.space.high, config.probe_designs),
+                held_out,
                 lambda: make_env(config),
                 gamma=config.gamma,
                 n_states=config.surrogate_states,
