@@ -66,7 +66,7 @@ RF_CANDIDATES = 1000
 RF_LOCAL_STARTS = 5
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MixedSpace:
     """The variables of a design space: for each dimension its kind, range and values."""
 
@@ -96,14 +96,32 @@ class MixedSpace:
         )
 
     def round(self, x: np.ndarray) -> np.ndarray:
-        """The nearest valid designs to ``x`` (``[d]`` or ``[K, d]``)."""
-        arr = np.array(x, dtype=np.float64)
-        flat = arr.reshape(-1, len(self.low))
-        flat[:] = np.clip(flat, self.low, self.high)
-        for i, values in enumerate(self.values):
-            if values is not None:
-                flat[:, i] = values[np.argmin(np.abs(flat[:, i, None] - values[None, :]), axis=1)]
-        return flat.reshape(arr.shape)
+        """The nearest valid designs to ``x`` (``[d]`` or ``[K, d]``).
+
+        A grid's values are ``round(low + k * step, 12)`` (a categorical's: ``k``), as
+        :attr:`c2envs.morphology.DesignVariable.values` computes them, so the result is
+        exactly one of them; vectorised, since PSO rounds every particle of every iteration.
+        """
+        arr = np.clip(np.array(x, dtype=np.float64), self.low, self.high)
+        discrete = self._discrete
+        if discrete.any():
+            low, step = self.low[discrete], self._step[discrete]
+            k = np.rint((arr[..., discrete] - low) / step)
+            arr[..., discrete] = np.round(low + k * step, 12)
+        return arr
+
+    @functools.cached_property
+    def _discrete(self) -> np.ndarray:
+        return np.array([v is not None for v in self.values], dtype=bool)
+
+    @functools.cached_property
+    def _step(self) -> np.ndarray:
+        return np.array(
+            [
+                1.0 if k == "categorical" else (s or 1.0)
+                for k, s in zip(self.kinds, self.steps, strict=True)
+            ]
+        )
 
     def sample(self, rng: np.random.Generator, k: int) -> np.ndarray:
         """``k`` uniformly random valid designs."""
