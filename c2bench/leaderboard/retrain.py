@@ -296,14 +296,8 @@ def retrain_results(
                 "train_seed": seed,
                 "schedule": schedule_of(config),
             }
-            if _done(entries, path, entry):
-                continue
-            log(
-                f"retrain {run.label}: chosen design (iteration {chosen['iteration']}), seed {seed}"
-            )
-            entries.append({**entry, **retrain_design(config)})
-            _write(path, entries)
-            trained += 1
+            label = f"{run.label}: chosen design (iteration {chosen['iteration']}), seed {seed}"
+            trained += _retrain_once(path, entries, entry, config, f"retrain {label}", log)
     for (env_id, profile, kwargs_json), _run in references.items():
         env_kwargs = json.loads(kwargs_json)
         path = reference_file(root, env_id, ground)
@@ -318,15 +312,27 @@ def retrain_results(
                     "train_seed": seed,
                     "schedule": schedule_of(config),
                 }
-                if _done(entries, path, entry):
-                    continue
-                log(
-                    f"retrain {env_id} ({profile}, {env_kwargs or 'default env'}): {name}, seed {seed}"
-                )
-                entries.append({**entry, **retrain_design(config)})
-                _write(path, entries)
-                trained += 1
+                label = f"{env_id} ({profile}, {env_kwargs or 'default env'}): {name}, seed {seed}"
+                trained += _retrain_once(path, entries, entry, config, f"retrain {label}", log)
     return trained
+
+
+def _retrain_once(
+    path: Path,
+    entries: list[dict[str, Any]],
+    entry: dict[str, Any],
+    config: RunConfig,
+    label: str,
+    log: Callable[[str], None],
+) -> int:
+    """Train ``entry``'s design unless ``path`` already holds it; append it to ``entries`` and
+    rewrite the file. Returns 1 if it was trained now, else 0."""
+    if _done(entries, path, entry):
+        return 0
+    log(label)
+    entries.append({**entry, **retrain_design(config)})
+    _write(path, entries)
+    return 1
 
 
 def read_retrains(
