@@ -3,8 +3,10 @@
 Writes ``LEADERBOARD.md``, ``results.json``, ``results.csv`` and ``plots/`` into the root.
 The steps are separate modules: :mod:`~c2bench.leaderboard.reading` (run directories, through
 :class:`~c2bench.rundir.RunDirectory`, and their problems), :mod:`~c2bench.leaderboard.aggregate`
-(the tables), :mod:`~c2bench.leaderboard.plots` (figures) and :mod:`~c2bench.leaderboard.render`
-(text); each imports only the ones before it.
+(the runs grouped into tables, each part computed by one of :mod:`~c2bench.leaderboard.analyses`
+into the dataclasses of :mod:`~c2bench.leaderboard.model`), :mod:`~c2bench.leaderboard.plots`
+(figures) and :mod:`~c2bench.leaderboard.views` (the Markdown, JSON and CSV views; the CSV rows
+are read from the JSON view's dict); each imports only the ones before it.
 """
 
 from __future__ import annotations
@@ -14,8 +16,11 @@ import io
 import json
 from pathlib import Path
 
-from c2bench.leaderboard.aggregate import Report, build_report
-from c2bench.leaderboard.render import CSV_FIELDS, csv_rows, render_markdown, report_to_dict
+from c2bench.leaderboard.aggregate import build_report
+from c2bench.leaderboard.model import Report
+from c2bench.leaderboard.views.markdown import render_markdown
+from c2bench.leaderboard.views.results_csv import CSV_FIELDS, csv_rows
+from c2bench.leaderboard.views.results_json import report_to_dict
 from c2bench.rundir import atomic_write_text
 
 
