@@ -89,6 +89,7 @@ from c2bench.leaderboard.analyses.probe import (
     probe_stats,
     read_probes,
 )
+from c2bench.leaderboard.analyses.registry import compute_extras
 from c2bench.leaderboard.analyses.retrain import retrain_stats
 from c2bench.leaderboard.analyses.return_terms import FORWARD_TERMS, SURVIVAL_TERMS, return_terms
 from c2bench.leaderboard.analyses.returns import (
@@ -210,7 +211,7 @@ def build_table(
     rank = {m: (s.later or s.all).mean for m, s in methods.items()}
     probe = probe_stats(methods, probes or {})
     paper = not ablation and env_id in PAPER_TABLE  # the protocol of the paper's table
-    return Table(
+    table = Table(
         group=group,
         env_id=env_id,
         slug=_slug(group, env_id, budget_key, bool(variant)),
@@ -235,6 +236,8 @@ def build_table(
         retrain=None if ablation or not retrains else retrain_stats(methods, *retrains, env_id),
         return_terms=return_terms(methods),
     )
+    table.extras = compute_extras(table)
+    return table
 
 
 def control_arms(groups: dict[str, Group]) -> dict[str, list[Group]]:

@@ -19,6 +19,7 @@ field of :class:`Table`   dataclass                     filled by
 ``ablation``              :class:`AblationStats`        :mod:`~.analyses.ablations`
 ``retrain``               :class:`RetrainStats`         :mod:`~.analyses.retrain`
 ``return_terms``          :class:`ReturnTerms`          :mod:`~.analyses.return_terms`
+``extras``                each analysis's own           :mod:`~.analyses.registry`
 ========================  ============================  ==========================================
 
 :attr:`Report.normalised` (:class:`NormalisedScores`) is :mod:`~.analyses.normalised`'s.
@@ -363,6 +364,8 @@ class Table:
     variant: str = ""  # what sets it apart from the other budgets of its group and env
     retrain: RetrainStats | None = None
     return_terms: dict[str, ReturnTerms] = field(default_factory=dict)
+    # name -> part of each analysis registered in c2bench.leaderboard.analyses.registry
+    extras: dict[str, Any] = field(default_factory=dict)
 
     @property
     def title(self) -> str:

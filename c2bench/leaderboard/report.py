@@ -51,10 +51,11 @@ def write_report(
 
         images = make_plots(report, root / "plots")
     atomic_write_text(root / "LEADERBOARD.md", render_markdown(report, images))
-    atomic_write_text(root / "results.json", json.dumps(report_to_dict(report), indent=2) + "\n")
+    data = report_to_dict(report)  # results.json; results.csv is read from the same dict
+    atomic_write_text(root / "results.json", json.dumps(data, indent=2) + "\n")
     text = io.StringIO()
     writer = csv.DictWriter(text, fieldnames=CSV_FIELDS, lineterminator="\n")
     writer.writeheader()
-    writer.writerows(csv_rows(report))
+    writer.writerows(csv_rows(data))
     atomic_write_text(root / "results.csv", text.getvalue())
     return report

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from c2bench.leaderboard.analyses.common import arm_of
+from c2bench.leaderboard.analyses.registry import markdown_sections
 from c2bench.leaderboard.model import SIGNIFICANT, Cell, MethodStats, Report, Table, cell, relative
 from c2bench.leaderboard.paper_table import (
     PAPER_BUDGET,
@@ -415,7 +416,7 @@ def _table_section(report: Report, table: Table, images: list[Path], level: str)
         lines += [""]
     elif table.env_id in PAPER_TABLE:
         lines += _paper_section(table)
-    return lines
+    return lines + markdown_sections(table.extras)  # the registered analyses' sections
 
 
 def render_markdown(report: Report, images: dict[str, list[Path]] | None = None) -> str:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+from c2bench.leaderboard.analyses.registry import json_parts
 from c2bench.leaderboard.model import Cell, MethodStats, PairCheck, Report, relative
 from c2bench.leaderboard.paper_table import (
     PAPER_BUDGET,
@@ -156,6 +157,7 @@ def report_to_dict(report: Report) -> dict[str, Any]:
                 ],  # fmt: skip
                 "sentence": ablation_sentence(ab),
             }
+        entry.update(json_parts(t.extras))  # the registered analyses' parts
         tables.append(entry)
     return {
         "name": report.name,
