@@ -107,6 +107,7 @@ class CoDesignRun:
         self._stop_signal: int | None = None
         self._stopping = self._finishing = False
         self._refused = False
+        self._stop_after: int | None = None
         self.checkpoint_s = 0.0
         self._bar = None
         try:
@@ -320,7 +321,9 @@ class CoDesignRun:
         digests[table.name] = chain_sha256(lines, digests[table.name])
 
     def should_stop(self) -> bool:
-        return self._stop_signal is not None
+        if self._stop_signal is not None:
+            return True
+        return self._stop_after is not None and self.codesign.progress.iteration >= self._stop_after
 
     def _checkpoint(self) -> None:
         start = time.perf_counter()
@@ -355,6 +358,40 @@ class CoDesignRun:
             Interrupted: SIGINT or SIGTERM arrived; the run stopped at a checkpoint (the
                 first signal: after the episode's; a second: at once, from the last one).
         """
+        summary = self._run()
+        assert summary is not None  # no stop_after: the run ran to its end
+        return summary
+
+    def run_until(self, iterations: int) -> None:
+        """Run (or continue) the first ``iterations`` design iterations and stop at the
+        checkpoint written after the last one's design row (where a sweep branches a shared
+        initial-design phase: :mod:`c2bench.leaderboard.prefixes`); the lock is released and
+        the directory is an ordinary partial run, which ``--resume`` continues.
+
+        Raises:
+            ValueError: ``iterations`` is not in ``[0, design_iterations)``, or the run is
+                already past that point (nothing is changed).
+            Interrupted: as :meth:`run`.
+        """
+        last = self.config.design_iterations
+        if not isinstance(iterations, int) or not 0 <= iterations < last:
+            self._stack.close()
+            raise ValueError(f"iterations = {iterations!r} must be an int in [0, {last})")
+        p = self.codesign.progress
+        if p.iteration > iterations or (p.iteration == iterations and p.design is not None):
+            self._stack.close()
+            raise ValueError(
+                f"{self.dir.root} is past design iteration {iterations} (at iteration "
+                f"{p.iteration}, episode {p.episode}): it cannot stop there"
+            )
+        if p.iteration == iterations:  # there already: nothing to run
+            self._stack.close()
+            return
+        self._stop_after = iterations
+        self._run()
+
+    def _run(self) -> dict[str, Any] | None:
+        """:meth:`run`, or ``None`` where ``_stop_after`` stopped it."""
         from tqdm.auto import tqdm
 
         with self._stack:
@@ -370,6 +407,8 @@ class CoDesignRun:
                 ) as self._bar:
                     finished = self.codesign.run(self)
                 self._bar = None
+                if not finished and self._stop_signal is None:
+                    return None  # stop_after: stopped at its design row's checkpoint
                 if not finished:
                     raise Interrupted(signal.Signals(self._stop_signal).name)
                 self._finishing = True  # a first signal now lets the summary be written

@@ -4,7 +4,8 @@
 ``config.json``                   the full resolved config and its profile's labels
                                   (:class:`~c2bench.run_settings.RunSettings`)
 ``identity.json``                 the run's creation id and torch thread count, written
-                                  once with ``config.json``
+                                  once with ``config.json``; a branched run's also says
+                                  from what (``branched_from``, see :meth:`RunDirectory.branch`)
 ``designs.jsonl``                 one JSON object per finished design iteration
 ``episodes.csv``                  one row per training episode (:data:`EPISODE_COLUMNS`)
 ``optuna.journal``                the Optuna studies (``optuna-dashboard optuna.journal``)
@@ -43,6 +44,19 @@ and check everything (identity, hashes, every covered line and chunk, the polici
 rows name) without changing a byte, and only then :meth:`RunDirectory.restore` truncates the
 tables to what the checkpoint covers and deletes what it does not.
 
+Branching (:meth:`RunDirectory.branch`, what ``c2 bench run --share-prefixes`` does): a new run
+directory made from another run's newest checkpoint, for a run of another config whose records
+up to that checkpoint are the same (two methods' shared initial-design phase,
+:mod:`c2bench.leaderboard.prefixes`). The covered lines of the tables, the covered chunks and
+policies and ``best_individual.zip`` are copied byte for byte; the new run gets its own
+``config.json`` and a fresh ``identity.json`` whose ``branched_from`` names the source (its
+path relative to the new run, run id, method, the rows and the SHA-256 of the checkpoint
+branched from), and the checkpoint's state and coverage are written again under the new run's
+identity: the one place a checkpoint is re-stamped, explicitly, never on a resume (a resume
+still refuses a checkpoint of another run). ``optuna.journal`` (derived, rebuilt from
+``designs.jsonl``), ``logs/`` and ``bench.log`` are not copied. The new directory is built
+beside its place and renamed into it, so a kill leaves either no branch or the whole one.
+
 Every path the class reads, writes or deletes is resolved first, and one that leads outside
 the run directory (a symbolic link) is refused with :class:`RunDataError`;
 :meth:`RunDirectory.check_contained` checks the whole tree at once.
@@ -62,6 +76,7 @@ import json
 import math
 import os
 import re
+import shutil
 import tempfile
 import uuid
 from collections.abc import Callable, Iterator
@@ -403,13 +418,21 @@ class RunDirectory:
         return stray
 
     # ------------------------------------------------------------------ config, identity
-    def create(self, config: dict[str, Any], torch_threads: int | None = None) -> None:
+    def create(
+        self,
+        config: dict[str, Any],
+        torch_threads: int | None = None,
+        branched_from: dict[str, Any] | None = None,
+    ) -> None:
         """Start a run here: a fresh creation id (``identity.json``, with the torch thread
-        count the run starts with, see :meth:`torch_threads`), then ``config.json``."""
+        count the run starts with, see :meth:`torch_threads`, and for a branch what it was
+        branched from, see :meth:`branch`), then ``config.json``."""
         created = datetime.now(timezone.utc).isoformat(timespec="seconds")
         record: dict[str, Any] = {"run_id": uuid.uuid4().hex, "created": created}
         if torch_threads is not None:
             record["torch_threads"] = torch_threads
+        if branched_from is not None:
+            record["branched_from"] = branched_from
         atomic_write_text(self._inside(self.identity_file), json.dumps(record) + "\n")
         atomic_write_text(self._inside(self.config), json.dumps(config, indent=2) + "\n")
         self._identity = None
@@ -450,6 +473,89 @@ class RunDirectory:
             return None
         threads = self._read_json(self.identity_file).get("torch_threads")
         return threads if isinstance(threads, int) else None
+
+    def branched_from(self) -> dict[str, Any] | None:
+        """What this run was branched from (``identity.json``'s ``branched_from``, written by
+        :meth:`branch`), or ``None`` for a run that started from scratch."""
+        if not self.identity_file.exists():
+            return None
+        value = self._read_json(self.identity_file).get("branched_from")
+        return value if isinstance(value, dict) else None
+
+    def branch(
+        self,
+        source: RunDirectory,
+        config: dict[str, Any],
+        torch_threads: int | None = None,
+        note: dict[str, Any] | None = None,
+    ) -> dict[str, Any]:
+        """Make this directory (absent or empty) a run of ``config`` that continues from
+        ``source``'s newest checkpoint (see the module docstring, "Branching"). Only the
+        caller knows that ``config`` computes the same records as ``source``'s up to that
+        checkpoint (:mod:`c2bench.leaderboard.prefixes` checks it); this checks the files.
+        ``torch_threads`` defaults to the source's (what its records were computed with);
+        ``note`` adds entries to ``branched_from``. Returns ``branched_from``. Holds the
+        source's lock while it reads it.
+
+        Raises:
+            FileExistsError: this directory exists and is not empty.
+            RunDataError: ``source`` has no checkpoint, its newest one does not verify (a
+                branch copies only a newest checkpoint that verifies), or its files do not.
+            RunLockedError: another process holds ``source``.
+        """
+        if self.root.exists() and (not self.root.is_dir() or any(self.root.iterdir())):
+            raise FileExistsError(f"{self.root} exists and is not empty: a branch is a new run")
+        with source.lock():
+            loaded = source.load_checkpoint()
+            if loaded is None:
+                raise RunDataError(f"{source.root}: no checkpoint to branch from")
+            state, coverage, warning = loaded
+            if warning:
+                raise RunDataError(f"{source.root}: {warning}; a branch copies only the newest")
+            source.verify_coverage(coverage)
+            checkpoint_sha256 = Path(f"{source.checkpoint}.sha256").read_text()
+            origin = source.identity() or {}
+            record: dict[str, Any] = {
+                "run_dir": os.path.relpath(source.root.resolve(), self.root.resolve()),
+                "run_id": origin.get("run_id"),
+                "method": origin.get("method"),
+                "design_rows": coverage["design_rows"],
+                "episode_rows": coverage["episode_rows"],
+                "checkpoint_sha256": checkpoint_sha256.strip(),
+                **(note or {}),
+            }
+            threads = source.torch_threads() if torch_threads is None else torch_threads
+            staging = self.root.parent / f".{self.root.name}.branch.tmp"
+            if staging.exists():  # a branch a kill cut short: never a run
+                shutil.rmtree(staging)
+            try:
+                new = RunDirectory(staging)
+                new.create(config, torch_threads=threads, branched_from=record)
+                for path, keep in source._covered(coverage).items():
+                    if path.exists():
+                        data = source._inside(path).read_bytes()
+                        lines = data.splitlines(keepends=True)[:keep]
+                        atomic_write_bytes(staging / path.name, b"".join(lines))
+                for name, digest in coverage["chunks"].items():
+                    atomic_write_bytes(new.chunks / name, source._chunk_bytes(name, digest))
+                for row in source._parse_designs(
+                    source._covered_lines(source.designs, coverage["design_rows"])
+                ):
+                    policy = source.policy_path(row["iteration"])
+                    atomic_write_bytes(new.policy_path(row["iteration"]), policy.read_bytes())
+                if source.best_policy.is_file():
+                    atomic_write_bytes(
+                        new.best_policy, source._inside(source.best_policy).read_bytes()
+                    )
+                new.save_checkpoint(state, coverage)  # the re-stamp: the new run's identity
+                if self.root.exists():
+                    self.root.rmdir()  # empty, checked above
+                os.replace(staging, self.root)
+            except BaseException:
+                shutil.rmtree(staging, ignore_errors=True)
+                raise
+        self._identity = None
+        return record
 
     def _stamp(self) -> dict[str, Any] | None:
         """The identity a checkpoint carries: the config's settings as saved (not their hash),

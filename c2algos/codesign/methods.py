@@ -49,6 +49,7 @@ every method follow it.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from functools import partial
@@ -182,6 +183,44 @@ METHODS: dict[str, MethodSpec] = {}
 def register_method(spec: MethodSpec, *, overwrite: bool = False) -> MethodSpec:
     """Add ``spec`` to :data:`METHODS` (``c2 run --method NAME`` then finds it)."""
     return register(METHODS, spec, "method", overwrite)
+
+
+# Config keys that act only once the initial designs are done: the design search's settings
+# (read by the searches of c2algos.codesign.search, which only the later iterations call).
+SEARCH_ONLY_KEYS = (
+    "alternate_random_designs",
+    "design_sequence",
+    "search_sampler",
+    "search_random_steps",
+    "search_bo_steps",
+    "ucb_kappa",
+    "pso_particles",
+    "pso_iterations",
+    "pso_c1",
+    "pso_c2",
+    "pso_w",
+    "pso_boundary",
+)
+"""The config keys that only the design searches read (after the initial designs): two runs
+whose configs differ only in these (and in ``method``) run the same initial designs."""
+
+
+def initial_phase_key(config: Mapping[str, Any]) -> tuple[Any, ...]:
+    """What determines a run's initial-design phase (its first ``n_initial_designs``
+    iterations): the config (:meth:`RunConfig.to_dict`) without ``method``, the launch key
+    ``device`` and :data:`SEARCH_ONLY_KEYS`, plus the method's learners (individual,
+    population, copy flag). The method's search and sampler act only after the phase (an
+    initial design is never searched), so ``c2`` and ``random`` share their phase and ``c2``
+    and ``coadapt_tb`` (other learners) do not. Equal keys: equal records of the phase.
+
+    Raises:
+        ValueError: the config names no registered method.
+    """
+    spec = get_method(str(config["method"]))
+    dropped = {"method", "device", *SEARCH_ONLY_KEYS}
+    rest = {k: v for k, v in config.items() if k not in dropped}
+    learners = (spec.individual, spec.population, spec.copy_population)
+    return (learners, json.dumps(rest, sort_keys=True, default=str))
 
 
 def get_method(name: str) -> MethodSpec:

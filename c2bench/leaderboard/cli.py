@@ -3,7 +3,7 @@
 ::
 
     c2 bench run EXPERIMENT_FILE --out DIR [--workers N] [--launcher local|ray] [--group G]...
-                 [--seed N]... [--method M]... [--order plan|seed]
+                 [--seed N]... [--method M]... [--order plan|seed] [--share-prefixes]
     c2 bench report DIR [--no-plots] [--strict] [--complete-only]
     c2 bench retrain DIR [--train-seed N]... [--random-designs K] [--override KEY=VALUE]...
 
@@ -89,6 +89,13 @@ def add_bench_parser(subparsers: argparse._SubParsersAction) -> argparse.Argumen
         "then every seed 1, ... (a sweep stopped early has as many seeds of every method)",
     )
     run.add_argument(
+        "--share-prefixes",
+        action="store_true",
+        help="train each initial-design phase that several methods share (c2 and random, "
+        "coadapt_tb and coadapt_tp) once and branch the runs not yet started from its "
+        "checkpoint (records as from scratch; c2bench.leaderboard.prefixes)",
+    )
+    run.add_argument(
         "--dry-run",
         action="store_true",
         help="run nothing: list the selected runs (complete, partial, not started) and the time "
@@ -146,6 +153,8 @@ def _resume_hint(args: argparse.Namespace) -> str:
         argv += ["--method", method]
     if args.order != "plan":
         argv += ["--order", args.order]
+    if args.share_prefixes:
+        argv += ["--share-prefixes"]
     return shlex.join(argv)
 
 
@@ -167,6 +176,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             workers=args.workers,
             launcher=args.launcher,
             imports=_imports(args),
+            share_prefixes=args.share_prefixes,
             **_selection(args),
         )
     except RunLockedError as err:

@@ -23,6 +23,11 @@ raises :class:`SweepInterrupted`. A second signal kills them (SIGKILL), which lo
 the episode in progress. The children run in their own sessions, so a Ctrl-C in the terminal
 reaches them only through the sweep, once.
 
+Shared prefixes (``share_prefixes``, ``c2 bench run --share-prefixes``; off by default): the
+runs that share their initial-design phase train it once and branch from its checkpoint
+(:mod:`c2bench.leaderboard.prefixes`); the phases run first, through the same launcher, then
+every run as without the option.
+
 Launchers: ``local`` runs up to ``workers`` subprocesses at a time; ``ray`` submits each run
 as a ``ray.remote(num_cpus=1)`` task that executes the same command on a Ray cluster
 (``ray.init(address="auto")`` when ``RAY_ADDRESS`` is set, else a local Ray instance); on a
@@ -47,7 +52,13 @@ from typing import IO, Any, Literal
 
 from c2bench.exit_codes import EXIT_INTERRUPTED, EXIT_LOCKED
 from c2bench.leaderboard.experiment import EXPERIMENT_JSON, Experiment, RunSpec, plan_runs
-from c2bench.rundir import BENCH_LOG, RunDataError, RunDirectory, atomic_write_text
+from c2bench.rundir import (
+    BENCH_LOG,
+    RunDataError,
+    RunDirectory,
+    RunLockedError,
+    atomic_write_text,
+)
 
 RunStatus = Literal["complete", "partial", "missing"]
 LAUNCHERS = ("local", "ray")
@@ -403,6 +414,7 @@ def run_experiment(
     order: str = "plan",
     imports: Sequence[str] = (),
     echo: Callable[[str], None] = print,
+    share_prefixes: bool = False,
 ) -> list[RunResult]:
     """Run every run of ``experiment`` (of ``groups``, ``seeds`` and ``methods`` only, if
     given) that is not complete, in the order of :func:`plan_runs` (``order="plan"``) or seed by seed
@@ -411,7 +423,9 @@ def run_experiment(
     Writes ``out/experiment.json``, skips complete runs, resumes partial ones, and returns the
     results of the runs it executed (failures included: one failing run stops no other).
     ``imports``: plug-in modules every child run imports first (``c2 --import MODULE``), those
-    that registered the experiment's methods or envs in this process.
+    that registered the experiment's methods or envs in this process. ``share_prefixes``:
+    train each shared initial-design phase once and branch the runs not yet started from it
+    (:mod:`c2bench.leaderboard.prefixes`).
 
     Raises:
         RunLockedError: another process runs a sweep in ``out``.
@@ -444,6 +458,11 @@ def run_experiment(
 
         monitor = ProgressMonitor(echo)
         with _stop_on_signals() as stop:
+            if share_prefixes:
+                launch = _launcher(launcher, workers, base_command, monitor, stop, imports)
+                _share_prefixes(experiment, todo, launch, echo)
+                if stop.count:
+                    raise SweepInterrupted(stop.name, [], len(todo))
             if launcher == "ray":
                 results, not_started = run_ray(todo, base_command, monitor, stop, on_done, imports)
             else:
@@ -453,3 +472,74 @@ def run_experiment(
         if stop.count:
             raise SweepInterrupted(stop.name, results, not_started)
         return results
+
+
+# ----------------------------------------------------------------------------- shared prefixes
+_Launch = Callable[[Sequence[RunSpec], Callable[[RunResult], None]], tuple[list[RunResult], int]]
+
+
+def _launcher(
+    launcher: str,
+    workers: int | None,
+    base_command: Sequence[str] | None,
+    monitor: ProgressMonitor,
+    stop: _Stop,
+    imports: Sequence[str],
+) -> _Launch:
+    """The sweep's launcher as ``launch(specs, on_done)``."""
+    if launcher == "ray":
+        return lambda specs, done: run_ray(specs, base_command, monitor, stop, done, imports)
+    return lambda specs, done: run_local(specs, workers, base_command, monitor, stop, done, imports)
+
+
+def _share_prefixes(
+    experiment: Experiment, todo: Sequence[RunSpec], launch: _Launch, echo: Callable[[str], None]
+) -> None:
+    """Run the donors' initial-design phases and branch the unstarted runs of each sharing
+    set from them (:mod:`c2bench.leaderboard.prefixes`); a set that cannot share runs from
+    scratch, as without the option."""
+    from dataclasses import asdict
+
+    from c2bench.leaderboard.prefixes import PhaseRunSpec, branch_run, phase_end, sharing_sets
+    from c2bench.profiles import resolve_run
+
+    settings = {}
+    for spec in todo:
+        group = experiment.group(spec.group)
+        settings[spec.run_dir] = resolve_run(
+            spec.env_id,
+            spec.method,
+            spec.profile,
+            spec.seed,
+            overrides=group.config_overrides(spec.method),
+            env_kwargs=group.env_kwargs,
+        )
+    sets = sharing_sets([(s, settings[s.run_dir].config.to_dict()) for s in todo])
+    plans = []  # (donor, branches, iterations)
+    for donor, *others in sets:
+        branches = [s for s in others if run_status(s.run_dir) == "missing"]
+        if branches:
+            plans.append((donor, branches, settings[donor.run_dir].config.n_initial_designs))
+    phases = [
+        PhaseRunSpec(**asdict(donor), iterations=n)
+        for donor, _, n in plans
+        if not phase_end(donor.run_dir, n)
+    ]
+    if phases:
+        echo(f"shared prefixes: {len(phases)} initial-design phase(s) to train first")
+
+        def on_done(result: RunResult) -> None:
+            echo(f"  {result.spec.label}: {result.verdict()} in {result.seconds / 60:.1f} min")
+
+        launch(phases, on_done)
+    for donor, branches, n in plans:
+        if not phase_end(donor.run_dir, n):
+            echo(f"  {donor.label}: its initial-design phase is not at hand: no branches")
+            continue
+        for spec in branches:
+            try:
+                branch_run(donor.run_dir, settings[spec.run_dir], spec.run_dir)
+            except (ValueError, OSError, RunDataError, RunLockedError) as err:
+                echo(f"  {spec.label}: not branched ({err}): it runs from scratch")
+                continue
+            echo(f"  {spec.label}: branched from {donor.label} after {n} initial designs")

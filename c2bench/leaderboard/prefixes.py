@@ -1,0 +1,186 @@
+"""Shared initial-design phases in a sweep: train them once, branch each method from there.
+
+The first ``n_initial_designs`` iterations of a run take the initial designs: no search runs,
+so two methods with the same learners and the same config but for the search's settings
+compute the same records there, bit for bit (``c2`` and ``random``; ``coadapt_tb`` and
+``coadapt_tp``). With ``c2 bench run --share-prefixes`` the sweep (:mod:`.runner`) trains that
+phase once per set of such runs and branches the others from its checkpoint:
+
+1. per (group, env, seed), the runs to do are split into sets of equal
+   :func:`c2algos.codesign.methods.initial_phase_key` (the resolved config without ``method``,
+   ``device`` and :data:`~c2algos.codesign.methods.SEARCH_ONLY_KEYS`, plus the method's
+   individual and population learners and copy flag, read from its
+   :class:`~c2algos.codesign.MethodSpec`: no list of method names);
+2. the set's first run in plan order (the donor) runs its phase and stops at the checkpoint
+   written after the design row of iteration ``n_initial_designs - 1`` (a child process of
+   this module, :func:`main`, ``CoDesignRun.run_until``);
+3. every other run of the set that has no directory yet is made from that checkpoint by
+   :func:`branch_run` (:meth:`c2bench.rundir.RunDirectory.branch`: the files copied, the
+   checkpoint re-stamped for the new run, ``identity.json``'s ``branched_from`` naming the
+   donor);
+4. every run then runs (or resumes) as in a sweep without the option.
+
+A branch's ``designs.jsonl``, ``episodes.csv`` and ``probe.jsonl`` are those of the same run
+from scratch, timings aside (the donor's phase timings are copied: its rows of the phase time
+the donor's process); ``tests/test_prefixes.py`` checks it on a real tiny sweep. A set whose
+donor is already past its phase (a sweep rerun over finished runs), or whose donor's phase
+fails, is run from scratch; so is a set of one. Off by default: without the option a sweep
+does what it always did.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from c2bench.leaderboard.experiment import RunSpec
+from c2bench.rundir import RunDataError, RunDirectory
+
+PREFIX_MODULE = "c2bench.leaderboard.prefixes"
+
+
+def shares_initial_phase(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Whether two resolved configs (:meth:`RunConfig.to_dict`) compute the same records in
+    their initial-design phase (see the module docstring); ``False`` without one."""
+    from c2algos.codesign.methods import initial_phase_key
+
+    if int(a["n_initial_designs"]) < 1 or int(b["n_initial_designs"]) < 1:
+        return False
+    return initial_phase_key(a) == initial_phase_key(b)
+
+
+def sharing_sets(configs: Sequence[tuple[RunSpec, dict[str, Any]]]) -> list[list[RunSpec]]:
+    """The runs of ``configs`` (each with its resolved config) split into sets that share
+    their initial-design phase (same group, env and seed, equal phase keys), each in the
+    order given, sets of two or more only."""
+    from c2algos.codesign.methods import initial_phase_key
+
+    sets: dict[tuple, list[RunSpec]] = {}
+    for spec, config in configs:
+        if int(config["n_initial_designs"]) < 1:
+            continue
+        key = (spec.group, spec.env_id, spec.seed, initial_phase_key(config))
+        sets.setdefault(key, []).append(spec)
+    return [specs for specs in sets.values() if len(specs) > 1]
+
+
+def phase_end(run_dir: Path | str, iterations: int) -> bool:
+    """Whether ``run_dir``'s newest checkpoint is the one written after the design row of
+    iteration ``iterations - 1`` (the end of the initial-design phase), reading only."""
+    directory = RunDirectory(run_dir)
+    if not directory.exists():
+        return False
+    try:
+        loaded = directory.load_checkpoint()
+    except RunDataError:
+        return False
+    if loaded is None:
+        return False
+    progress = loaded[0]["progress"]
+    return (
+        loaded[1]["design_rows"] == iterations
+        and progress["iteration"] == iterations
+        and progress["episode"] == 0
+        and progress["design"] is None
+    )
+
+
+def branch_run(source: Path | str, settings: Any, out: Path | str) -> dict[str, Any]:
+    """Make ``out`` a run of ``settings`` (:class:`~c2bench.run_settings.RunSettings`) that
+    continues ``source``'s initial-design phase; returns ``identity.json``'s
+    ``branched_from``. ``c2 run --resume`` (a sweep) then runs it to its end.
+
+    Raises:
+        ValueError: the two configs do not share their initial-design phase, or ``source``'s
+            newest checkpoint is not the phase's end (nothing is written).
+        FileExistsError, RunDataError, RunLockedError: as
+            :meth:`c2bench.rundir.RunDirectory.branch`.
+    """
+    from c2bench.run_settings import RunSettings
+
+    donor = RunDirectory(source)
+    theirs = RunSettings.from_saved(donor.read_config()).config.to_dict()
+    mine = settings.config.to_dict()
+    if not shares_initial_phase(theirs, mine):
+        raise ValueError(
+            f"{donor.root} ({theirs['method']}) and the run of {mine['method']} do not share "
+            "their initial-design phase (c2algos.codesign.methods.initial_phase_key differs)"
+        )
+    iterations = int(mine["n_initial_designs"])
+    if not phase_end(donor.root, iterations):
+        raise ValueError(
+            f"{donor.root}: its newest checkpoint is not the end of its initial-design phase "
+            f"(after the design row of iteration {iterations - 1}): nothing to branch from"
+        )
+    note = {"phase": "initial designs", "iterations": iterations}
+    return RunDirectory(out).branch(donor, settings.to_dict(), note=note)
+
+
+@dataclass(frozen=True)
+class PhaseRunSpec(RunSpec):
+    """A donor's initial-design phase: the run of ``RunSpec`` stopped at the phase's end, as a
+    child process of this module (:func:`main`) with the same ``c2 run`` arguments."""
+
+    iterations: int = 0
+
+    @property
+    def label(self) -> str:
+        return f"{super().label} (initial designs)"
+
+    def command(self, base: list[str], resume: bool) -> list[str]:
+        imports = [item for item in base if item.startswith("--import=")]
+        run = RunSpec.command(self, [], resume)
+        return [sys.executable, "-m", PREFIX_MODULE, "--iterations", str(self.iterations)] + [
+            *imports,
+            *run,
+        ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m c2bench.leaderboard.prefixes --iterations N [--import=M] run ARGS``: the
+    ``c2 run ARGS`` run, stopped at the end of its first ``N`` design iterations (exit 0 there,
+    130 on a signal, 2 on bad input or a run already past that point, 3 when locked)."""
+    import torch
+
+    from c2bench.cli import build_parser, load_plugins
+    from c2bench.exit_codes import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_LOCKED
+    from c2bench.profiles import parse_assignment, resolve_run
+    from c2bench.run import CoDesignRun, Interrupted
+    from c2bench.rundir import RunLockedError
+
+    pre = argparse.ArgumentParser(prog=f"python -m {PREFIX_MODULE}")
+    pre.add_argument("--iterations", type=int, required=True)
+    pre.add_argument("--import", dest="imports", action="append", default=[])
+    own, rest = pre.parse_known_args(argv)
+    try:
+        load_plugins(own.imports)
+        import c2envs  # noqa: F401  (registers the C2 envs)
+
+        args = build_parser().parse_args(rest)
+        torch.set_num_threads(args.threads)
+        overrides = dict(parse_assignment(item) for item in args.override)
+        env_kwargs = dict(parse_assignment(item, "--env-kwargs") for item in args.env_kwargs)
+        settings = resolve_run(
+            args.env, args.method, args.profile, args.seed, args.device, overrides, env_kwargs
+        )
+        run = CoDesignRun(settings, args.out, resume=args.resume, progress=False)
+        run.run_until(own.iterations)
+    except RunLockedError as err:
+        print(f"c2: error: {err}", file=sys.stderr)
+        return EXIT_LOCKED
+    except (Interrupted, KeyboardInterrupt) as err:  # a signal before the run's handler
+        print(f"c2: interrupted ({err or 'SIGINT'})", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (ValueError, FileExistsError, FileNotFoundError, RunDataError) as err:
+        print(f"c2: error: {err}", file=sys.stderr)
+        return EXIT_INPUT
+    print(f"c2: {args.out}: initial-design phase done ({own.iterations} iterations)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
