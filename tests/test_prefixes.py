@@ -12,7 +12,12 @@ import pytest
 from c2algos.codesign.methods import METHODS, SEARCH_ONLY_KEYS, initial_phase_key
 from c2bench.cli import main as c2_main
 from c2bench.leaderboard.experiment import parse_experiment, plan_runs
-from c2bench.leaderboard.prefixes import branch_run, phase_end, shares_initial_phase
+from c2bench.leaderboard.prefixes import (
+    branch_run,
+    phase_end,
+    prefix_savings,
+    shares_initial_phase,
+)
 from c2bench.leaderboard.runner import run_experiment
 from c2bench.profiles import resolve_config, resolve_run
 from c2bench.run import CoDesignRun
@@ -122,6 +127,12 @@ def test_sweep_branches_random_from_c2s_initial_phase(tmp_path, scratch):
     mine = (c2_spec.run_dir / "designs.jsonl").read_text().splitlines()[:N_INITIAL]
     theirs = (random_spec.run_dir / "designs.jsonl").read_text().splitlines()[:N_INITIAL]
     assert mine == theirs
+    savings = prefix_savings(tmp_path)  # what sharing saved, from the runs' own timing
+    assert savings["runs"] == 2 and savings["mismatched"] == []
+    (shared,) = savings["sets"]
+    assert shared["runs"] == [c2_spec.label, random_spec.label]
+    first = json.loads(theirs[0])["wall_time_s"]
+    assert shared["saved_s"] == pytest.approx(first) and savings["total_s"] > first
     assert (random_spec.run_dir / "designs.jsonl").read_text() != (
         c2_spec.run_dir / "designs.jsonl"
     ).read_text()  # the later designs are the methods' own

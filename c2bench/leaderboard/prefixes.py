@@ -37,7 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from c2bench.leaderboard.experiment import RunSpec
+from c2bench.leaderboard.experiment import RunSpec, plan_runs
 from c2bench.rundir import RunDataError, RunDirectory
 
 PREFIX_MODULE = "c2bench.leaderboard.prefixes"
@@ -184,3 +184,62 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def prefix_savings(out: Path | str) -> dict[str, Any]:
+    """What ``--share-prefixes`` would have saved on the sweep in ``out``, from its runs'
+    own timing: per sharing set of complete runs, the ``wall_time_s`` of the initial-design
+    iterations of every run but the first (the donor trains them once for all). Also checks
+    that those runs' records of the phase agree (design rows and their probe rows, timings
+    aside, and episode rows): ``mismatched`` lists the sets where they do not.
+
+    Returns ``{"runs", "total_s", "saved_s", "sets", "mismatched"}``: the complete runs
+    counted, the wall time of their iterations, what sharing saves of it, and per set its
+    labels and seconds saved. The committed ``tenth`` sweep: 98 runs, 57.9 h, 9.8 h saved.
+    """
+    import json as _json
+
+    from c2bench.leaderboard.experiment import EXPERIMENT_JSON, Experiment
+    from c2bench.run_settings import RunSettings
+
+    out = Path(out)
+    experiment = Experiment.from_dict(_json.loads((out / EXPERIMENT_JSON).read_text()))
+    found = []
+    total = 0.0
+    for spec in plan_runs(experiment, out):
+        directory = RunDirectory(spec.run_dir)
+        if not directory.is_complete():
+            continue
+        designs = directory.read_designs()
+        total += sum(float(r["wall_time_s"]) for r in designs)
+        config = RunSettings.from_saved(directory.read_config()).config.to_dict()
+        found.append((spec, config))
+    timing = ("timing_s", "wall_time_s", "seconds")  # benchmarks/record_parity.py's TIMING_KEYS
+
+    def phase_records(spec: RunSpec, n: int) -> tuple:
+        directory = RunDirectory(spec.run_dir)
+        rows = [{k: v for k, v in r.items() if k not in timing} for r in directory.read_designs()]
+        probe = directory.probe.read_text().splitlines()[:n] if directory.probe.exists() else []
+        probe_rows = [{k: v for k, v in _json.loads(p).items() if k not in timing} for p in probe]
+        episodes = [r for r in directory.read_episodes() if int(r["iteration"]) < n]
+        return rows[:n], probe_rows, episodes
+
+    sets, mismatched, saved = [], [], 0.0
+    for specs in sharing_sets(found):
+        n = int(dict(found)[specs[0]]["n_initial_designs"])
+        reference = phase_records(specs[0], n)
+        seconds = 0.0
+        for spec in specs[1:]:
+            if phase_records(spec, n) != reference:
+                mismatched.append([s.label for s in specs])
+            rows = RunDirectory(spec.run_dir).read_designs()[:n]
+            seconds += sum(float(r["wall_time_s"]) for r in rows)
+        saved += seconds
+        sets.append({"runs": [s.label for s in specs], "saved_s": seconds})
+    return {
+        "runs": len(found),
+        "total_s": total,
+        "saved_s": saved,
+        "sets": sets,
+        "mismatched": mismatched,
+    }
