@@ -162,3 +162,47 @@ def test_branch_refuses_and_resumes_after_a_kill(tmp_path, scratch):
     CoDesignRun(_settings("random"), branch, resume=True, progress=False).run()
     assert _records(branch) == _records(scratch)
     assert RunDirectory(branch).is_complete()
+
+
+def test_the_option_is_off_by_default_and_reaches_the_resume_hint_and_the_phase_child():
+    import sys
+
+    from c2bench.cli import build_parser
+    from c2bench.leaderboard import cli as bench_cli
+    from c2bench.leaderboard.prefixes import PhaseRunSpec, sharing_sets
+
+    plain = build_parser().parse_args(["bench", "run", "e.toml", "--out", "o"])
+    assert plain.share_prefixes is False
+    args = build_parser().parse_args(["bench", "run", "e.toml", "--out", "o", "--share-prefixes"])
+    assert bench_cli._resume_hint(args) == "c2 bench run e.toml --out o --share-prefixes"
+    experiment = parse_experiment(
+        {
+            "name": "x",
+            "profile": "smoke",
+            "envs": [ENV],
+            "seeds": 2,
+            "methods": ["c2", "coadapt_tb", "random", "coadapt_tp", "coadapt_sp"],
+        },
+        source="test",
+    )
+    specs = plan_runs(experiment, Path("out"))
+    configs = [(s, _config(s.method)) for s in specs]
+    sets = [[(s.method, s.seed) for s in group] for group in sharing_sets(configs)]
+    assert sorted(sets) == [
+        [("c2", 0), ("random", 0)],
+        [("c2", 1), ("random", 1)],
+        [("coadapt_tb", 0), ("coadapt_tp", 0)],
+        [("coadapt_tb", 1), ("coadapt_tp", 1)],
+    ]
+    from dataclasses import asdict
+
+    phase = PhaseRunSpec(**asdict(specs[0]), iterations=5)
+    command = phase.command(["c2", "--import=my_methods"], resume=False)
+    assert command[:5] == [
+        sys.executable,
+        "-m",
+        "c2bench.leaderboard.prefixes",
+        "--iterations",
+        "5",
+    ]
+    assert command[5:] == ["--import=my_methods", *specs[0].command([], resume=False)]
