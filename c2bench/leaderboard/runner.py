@@ -523,7 +523,7 @@ def _share_prefixes(
     phases = [
         PhaseRunSpec(**asdict(donor), iterations=n)
         for donor, _, n in plans
-        if not phase_end(donor.run_dir, n)
+        if not phase_end(donor.run_dir, n) and not _past(donor.run_dir, n)
     ]
     if phases:
         echo(f"shared prefixes: {len(phases)} initial-design phase(s) to train first")
@@ -543,3 +543,15 @@ def _share_prefixes(
                 echo(f"  {spec.label}: not branched ({err}): it runs from scratch")
                 continue
             echo(f"  {spec.label}: branched from {donor.label} after {n} initial designs")
+
+
+def _past(run_dir: Path, iterations: int) -> bool:
+    """Whether a run already recorded ``iterations`` design rows (or cannot be read): its
+    phase's end is no longer its checkpoint, so no phase child is launched for it."""
+    directory = RunDirectory(run_dir)
+    if not directory.exists():
+        return False
+    try:
+        return len(directory.read_designs()) >= iterations
+    except RunDataError:
+        return True
