@@ -140,27 +140,69 @@ class PhaseRunSpec(RunSpec):
         ]
 
 
+# The entry-point groups of installed plug-ins, as ``c2`` loads them (c2bench.cli, which this
+# module cannot import: the sweep's runner imports this module, and the CLI the runner).
+_PLUGIN_GROUPS = ("c2envs.envs", "c2algos.methods")
+
+
+def _load_plugins(modules: Sequence[str]) -> None:
+    """What ``c2 --import MODULE`` loads: ``modules`` and the installed plug-ins."""
+    import importlib
+    import os
+    from importlib import metadata
+
+    if modules and os.getcwd() not in sys.path and "" not in sys.path:
+        sys.path.insert(0, os.getcwd())
+    for module in modules:
+        try:
+            importlib.import_module(module)
+        except ImportError as err:
+            raise ValueError(f"--import {module}: {err}") from None
+    for group in _PLUGIN_GROUPS:
+        for entry in metadata.entry_points(group=group):
+            loaded = entry.load()
+            if callable(loaded):
+                loaded()
+
+
+def _parser() -> argparse.ArgumentParser:
+    """The phase child's arguments: ``--iterations N``, ``--import=M`` and the ``run ...``
+    arguments :meth:`RunSpec.command` gives ``c2 run``."""
+    parser = argparse.ArgumentParser(prog=f"python -m {PREFIX_MODULE}")
+    parser.add_argument("--iterations", type=int, required=True)
+    parser.add_argument("--import", dest="imports", action="append", default=[])
+    parser.add_argument("command", choices=("run",))
+    parser.add_argument("--env", required=True)
+    parser.add_argument("--method", required=True)
+    parser.add_argument("--profile", required=True)
+    parser.add_argument("--seed", type=int, required=True)
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--device", default="auto")
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--no-progress", action="store_true")
+    parser.add_argument("--override", action="append", default=[])
+    parser.add_argument("--env-kwargs", action="append", default=[])
+    return parser
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m c2bench.leaderboard.prefixes --iterations N [--import=M] run ARGS``: the
-    ``c2 run ARGS`` run, stopped at the end of its first ``N`` design iterations (exit 0 there,
-    130 on a signal, 2 on bad input or a run already past that point, 3 when locked)."""
+    ``c2 run ARGS`` run (:meth:`RunSpec.command`'s arguments), stopped at the end of its first
+    ``N`` design iterations (exit 0 there, 130 on a signal, 2 on bad input or a run already
+    past that point, 3 when locked)."""
     import torch
 
-    from c2bench.cli import build_parser, load_plugins
     from c2bench.exit_codes import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_LOCKED
     from c2bench.profiles import parse_assignment, resolve_run
     from c2bench.run import CoDesignRun, Interrupted
     from c2bench.rundir import RunLockedError
 
-    pre = argparse.ArgumentParser(prog=f"python -m {PREFIX_MODULE}")
-    pre.add_argument("--iterations", type=int, required=True)
-    pre.add_argument("--import", dest="imports", action="append", default=[])
-    own, rest = pre.parse_known_args(argv)
+    args = _parser().parse_args(argv)
     try:
-        load_plugins(own.imports)
+        _load_plugins(args.imports)
         import c2envs  # noqa: F401  (registers the C2 envs)
 
-        args = build_parser().parse_args(rest)
         torch.set_num_threads(args.threads)
         overrides = dict(parse_assignment(item) for item in args.override)
         env_kwargs = dict(parse_assignment(item, "--env-kwargs") for item in args.env_kwargs)
@@ -168,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
             args.env, args.method, args.profile, args.seed, args.device, overrides, env_kwargs
         )
         run = CoDesignRun(settings, args.out, resume=args.resume, progress=False)
-        run.run_until(own.iterations)
+        run.run_until(args.iterations)
     except RunLockedError as err:
         print(f"c2: error: {err}", file=sys.stderr)
         return EXIT_LOCKED
@@ -178,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, FileExistsError, FileNotFoundError, RunDataError) as err:
         print(f"c2: error: {err}", file=sys.stderr)
         return EXIT_INPUT
-    print(f"c2: {args.out}: initial-design phase done ({own.iterations} iterations)")
+    print(f"c2: {args.out}: initial-design phase done ({args.iterations} iterations)")
     return 0
 
 
