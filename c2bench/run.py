@@ -34,7 +34,6 @@ from c2bench.rundir import (
     RunDataError,
     RunDirectory,
     chain_sha256,
-    file_sha256,
     is_run_folder,
 )
 
@@ -188,9 +187,7 @@ class CoDesignRun:
         if not resume:
             self.dir.create(self.settings.to_dict(), torch_threads=torch.get_num_threads())
         if loaded is None:
-            self.coverage: dict[str, Any] = {"design_rows": 0, "episode_rows": 0, "chunks": {}}
-            self.coverage["sha256"] = self.dir.table_digests(self.coverage)  # of no lines
-            self.coverage["policies"] = {}
+            self.coverage: dict[str, Any] = self.dir.new_coverage()
             self._checkpoint()
         else:
             state, self.coverage, warning = loaded
@@ -206,11 +203,7 @@ class CoDesignRun:
                     stacklevel=2,
                 )
             self.dir.restore(self.coverage)
-            # A checkpoint written before the hashes were: they start from what it covers.
-            if "sha256" not in self.coverage:
-                self.coverage["sha256"] = self.dir.table_digests(self.coverage)
-            if "policies" not in self.coverage:
-                self.coverage["policies"] = self.dir.policy_digests(self.dir.read_designs())
+            self.dir.complete_coverage(self.coverage)  # a checkpoint from before the hashes
             self.codesign.load_state_dict(state, self.dir.load_chunks(self.coverage["chunks"]))
             best = self.codesign.progress.best
             if best is not None:
@@ -294,7 +287,7 @@ class CoDesignRun:
             record["iteration"], self.codesign.trainer.individual.save, is_best
         )
         record["policy_class"] = _qualified_name(type(self.codesign.trainer.individual))
-        self.coverage["policies"][record["policy"]] = file_sha256(self.dir.root / record["policy"])
+        self.dir.cover_policy(self.coverage, record["policy"])
         self._chain(self.dir.designs, self.dir.append_design(record))
         self.coverage["design_rows"] += 1
         add_design(self.history, self.bounds, record)

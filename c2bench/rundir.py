@@ -956,6 +956,27 @@ class RunDirectory:
             for path, keep in self._covered(coverage).items()
         }
 
+    def new_coverage(self) -> dict[str, Any]:
+        """What the first checkpoint of a run covers: no row, no chunk, no policy (and the
+        hashes of no lines)."""
+        coverage: dict[str, Any] = {"design_rows": 0, "episode_rows": 0, "chunks": {}}
+        coverage["sha256"] = self.table_digests(coverage)
+        coverage["policies"] = {}
+        return coverage
+
+    def complete_coverage(self, coverage: dict[str, Any]) -> None:
+        """Give a checkpoint written before the hashes were recorded the hashes of what it
+        covers (after :meth:`restore`), so the run records them from here on."""
+        if "sha256" not in coverage:
+            coverage["sha256"] = self.table_digests(coverage)
+        if "policies" not in coverage:
+            coverage["policies"] = self.policy_digests(self.read_designs())
+
+    def cover_policy(self, coverage: dict[str, Any], policy: str) -> None:
+        """Record the SHA-256 of a saved policy (``policy``: its path in the run directory, as
+        :meth:`save_policy` returns it) in ``coverage``."""
+        coverage["policies"][policy] = file_sha256(self._inside(self.root / policy))
+
     def policy_digests(self, records: list[dict[str, Any]]) -> dict[str, str]:
         """The SHA-256 of each record's policy file, by its path in the run directory."""
         digests = {}

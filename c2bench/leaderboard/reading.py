@@ -152,8 +152,9 @@ def find_run_dirs(root: Path) -> list[Path]:
         )
         if any(p.exists() for p in marks):
             found.append(Path(folder))
-        if Path(folder).name == "checkpoints" and "episodes" in subfolders:
-            subfolders.remove("episodes")  # a run's episode chunks: thousands of files, no run
+        chunks = RunDirectory(Path(folder).parent).chunks  # where folder is a run's checkpoints
+        if Path(folder) == chunks.parent and chunks.name in subfolders:
+            subfolders.remove(chunks.name)  # a run's episode chunks: thousands of files, no run
         # os.walk lists a link to a folder but never enters it: a run behind one is
         # listed here, and load_run reports it instead of reading it.
         found += [
