@@ -154,7 +154,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("run_dir", type=Path, help="a run directory of c2 run")
     ev.add_argument("--design", default="best", help="best (default) or an iteration number")
-    ev.add_argument("--episodes", type=int, default=None, help="default: the recorded count")
+    ev.add_argument(
+        "--episodes",
+        type=_positive_int,
+        default=None,
+        help="how many episodes: an integer >= 1 (default: the recorded count)",
+    )
     ev.add_argument(
         "--video",
         type=Path,
@@ -196,7 +201,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _positive_int(text: str) -> int:
-    """``--threads``: an integer >= 1 (argparse names the flag in its error)."""
+    """``--threads``, ``--episodes``, ...: an integer >= 1 (argparse names the flag in its
+    error)."""
     try:
         value = int(text)
     except ValueError:

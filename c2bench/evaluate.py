@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import numbers
 import warnings
 import zipfile
 from pathlib import Path
@@ -168,12 +169,16 @@ def evaluate_run(
         video_every: render every k-th step (default :data:`c2bench.video.DEFAULT_EVERY`).
         progress: a progress bar while recording.
     """
+    if episodes is not None and (
+        isinstance(episodes, bool) or not isinstance(episodes, numbers.Integral) or episodes < 1
+    ):  # before anything is read: 0 is not "the recorded count"
+        raise ValueError(
+            f"episodes = {episodes!r} must be an integer >= 1 (or None: the recorded count)"
+        )
     rundir = RunDirectory(run_dir)
     config = read_run_config(rundir).config
     record = select_design(rundir, design)
-    n = episodes or len(record["eval_seeds"])
-    if n < 1:
-        raise ValueError(f"--episodes {n} must be >= 1")
+    n = len(record["eval_seeds"]) if episodes is None else int(episodes)
     seeds = eval_seeds(dataclasses.replace(config, eval_episodes=n), record["iteration"])
     render = _render_kwargs(config, video_size) if video else {}
     env = make_env(dataclasses.replace(config, env_kwargs={**config.env_kwargs, **render}))

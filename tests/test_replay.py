@@ -207,3 +207,21 @@ def test_a_minari_dataset_recovers_the_designs_it_holds(
         obs, _ = env.reset(seed=0)
         assert np.allclose(obs[-len(design) :], design)
         env.close()
+
+
+@pytest.mark.parametrize("episodes", ["0", "-3"])
+def test_eval_refuses_episodes_below_one_naming_the_flag_and_its_range(
+    run: RunDirectory, episodes: str, capsys
+) -> None:
+    """``--episodes 0`` was read as "the recorded count" (issue 49 item 16)."""
+    with pytest.raises(SystemExit) as exit_info:
+        c2_main(["eval", str(run.root), "--episodes", episodes])
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument --episodes: must be an integer >= 1, got '{episodes}'" in err
+    assert "Traceback" not in err
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ValueError, match=r"episodes = .* must be an integer >= 1"):
+            evaluate_run(run.root, episodes=bad)
+    result = evaluate_run(run.root, episodes=np.int64(1))  # NumPy's ints are ints
+    assert len(result["returns"]) == 1 == len(result["seeds"])
