@@ -410,7 +410,13 @@ class CoDesignRun:
             "best_policy": self.dir.best_policy.name,
             "env_steps": codesign.progress.env_steps,
             "integrity": self.dir.integrity(self.coverage),
+            "precision": self.config.precision,
         }
+        # As config.json: the precision the networks ran in, where it is not the requested
+        # one (bf16 on a CPU without bf16 runs in fp32); this process's, which finished it.
+        effective = self.settings.effective_precision()
+        if effective != self.config.precision:
+            summary["precision_effective"] = effective
         self.dir.write_summary(summary)
         return summary
 

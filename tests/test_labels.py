@@ -24,11 +24,20 @@ def test_bf16_without_bf16_records_the_requested_and_the_effective_precision(tmp
         run_codesign(settings, tmp_path / "run", progress=False)
     saved = RunDirectory(tmp_path / "run").read_config()
     assert (saved["precision"], saved["precision_effective"]) == ("bf16", "fp32")
+    summary = RunDirectory(tmp_path / "run").read_summary()
+    assert (summary["precision"], summary["precision_effective"]) == ("bf16", "fp32")
     # Read back as saved, whatever the machine that reads it has.
     monkeypatch.setattr(precision, "_cpu_flags", lambda: frozenset({"avx512_bf16"}))
     again = RunSettings.from_saved(saved)
     assert again.precision_effective == "fp32" and again.to_dict() == saved
     assert again.config.precision == "bf16"
+
+
+def test_a_run_that_ran_as_asked_has_no_effective_label_in_its_summary(tmp_path):
+    settings = resolve_run("C2HalfCheetah-v0", "c2", "smoke", 0, "cpu", SHORT)
+    run_codesign(settings, tmp_path / "run", progress=False)
+    summary = RunDirectory(tmp_path / "run").read_summary()
+    assert summary["precision"] == "fp32" and "precision_effective" not in summary
 
 
 def test_a_run_that_ran_as_asked_has_no_effective_label(monkeypatch):
