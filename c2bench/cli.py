@@ -409,5 +409,8 @@ def main(argv: list[str] | None = None) -> int:
     return args.func(args)
 
 
-if __name__ == "__main__":
+if __name__ == "__main__":  # python -m c2bench.cli: started as the c2 script is
+    from c2bench.startup import import_quietly
+
+    import_quietly()
     sys.exit(main())
