@@ -109,15 +109,42 @@ def _front_rear(names: Sequence[str]) -> tuple[str, str] | None:
     return (front[0], rear[0]) if len(front) == 1 and len(rear) == 1 else None
 
 
+# The designs figure: panels in rows of at most this many, each wide enough for its labels
+# when the page shows the figure at its text width (about 800 px of this 1440 px figure).
+DESIGN_COLUMNS = 2
+_PANEL_SIZE = (6.0, 3.6)  # inches (at 120 dpi) of one method's panel
+_FONT = 12  # points: tick labels, axis labels and panel titles
+
+
 def plot_design_choices(table: Table, path: Path) -> Path:
-    """The designs chosen over the iterations, one panel per method."""
+    """The designs chosen over the iterations, one panel per method, in rows of
+    :data:`DESIGN_COLUMNS`; the heatmaps share one colour scale and one colour bar."""
     methods = list(table.methods)
     names = list(table.methods[methods[0]].runs[0].designs[0]["morph"])
     pair = _front_rear(names)
-    fig = Figure(figsize=(4.2 * len(methods), 3.8), layout="constrained")
-    axes = fig.subplots(1, len(methods), squeeze=False)[0]
-    for ax, method in zip(axes, methods, strict=True):
+    columns = min(DESIGN_COLUMNS, len(methods))
+    rows = -(-len(methods) // columns)
+    fig = Figure(
+        figsize=(_PANEL_SIZE[0] * columns, _PANEL_SIZE[1] * rows + 0.6), layout="constrained"
+    )
+    axes = fig.subplots(rows, columns, squeeze=False).ravel()
+    for ax in axes[len(methods) :]:
+        ax.set_axis_off()
+    # The best of the longest runs: a partial run's few designs say little.
+    best = {
+        m: max(table.methods[m].runs, key=lambda r: (len(r.designs), float(np.mean(r.returns))))
+        for m in methods
+    }
+    matrices = {
+        m: np.array([[d["morph"][n] for d in best[m].designs] for n in names]) for m in methods
+    }
+    # Centred on the stock design (1.0) over at least the c2envs range [0.5, 1.5].
+    spread = max([0.5] + [float(np.abs(x - 1.0).max()) for x in matrices.values()])
+    last = max(d["iteration"] for s in table.methods.values() for r in s.runs for d in r.designs)
+    image = None
+    for ax, method in zip(axes, methods, strict=False):
         runs = table.methods[method].runs
+        ax.tick_params(labelsize=_FONT - 1)
         if pair is not None:
             points = [
                 (d["morph"][pair[0]], d["morph"][pair[1]], d["iteration"])
@@ -125,24 +152,26 @@ def plot_design_choices(table: Table, path: Path) -> Path:
                 for d in r.designs
             ]
             x, y, k = np.array(points).T
-            sc = ax.scatter(x, y, c=k, cmap="viridis", edgecolors="k", linewidths=0.3)
-            ax.set_xlabel(pair[0])
-            ax.set_ylabel(pair[1])
-            fig.colorbar(sc, ax=ax, label="design iteration")
-            ax.set_title(f"{method} ({len(runs)} seeds)")
+            image = ax.scatter(
+                x, y, c=k, cmap="viridis", vmin=0, vmax=last, edgecolors="k", linewidths=0.3
+            )
+            ax.set_xlabel(pair[0], fontsize=_FONT)
+            ax.set_ylabel(pair[1], fontsize=_FONT)
+            ax.set_title(f"{method} ({len(runs)} seeds)", fontsize=_FONT)
         else:
-            # The best of the longest runs: a partial run's few designs say little.
-            best = max(runs, key=lambda r: (len(r.designs), float(np.mean(r.returns))))
-            matrix = np.array([[d["morph"][n] for d in best.designs] for n in names])
-            # Centred on the stock design (1.0) over at least the c2envs range [0.5, 1.5].
-            spread = max(0.5, float(np.abs(matrix - 1.0).max()))
-            im = ax.imshow(matrix, aspect="auto", cmap="coolwarm", vmin=1 - spread, vmax=1 + spread)
-            ax.set_yticks(range(len(names)), names, fontsize="small")
-            ax.set_xticks(range(matrix.shape[1]), [str(k) for k in range(matrix.shape[1])])
-            ax.set_xlabel("design iteration")
-            fig.colorbar(im, ax=ax, label="scale factor")
-            ax.set_title(f"{method} (seed {best.seed})")
-    fig.suptitle(f"{table.title}: chosen designs")
+            matrix = matrices[method]
+            image = ax.imshow(
+                matrix, aspect="auto", cmap="coolwarm", vmin=1 - spread, vmax=1 + spread
+            )
+            ax.set_yticks(range(len(names)), names)
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True, nbins=10))
+            ax.set_xlabel("design iteration", fontsize=_FONT)
+            ax.set_title(f"{method} (seed {best[method].seed})", fontsize=_FONT)
+    label = "design iteration" if pair is not None else "scale factor (1: the stock design)"
+    bar = fig.colorbar(image, ax=axes[: len(methods)].tolist(), shrink=min(1.0, 0.5 + 0.25 * rows))
+    bar.set_label(label, fontsize=_FONT)
+    bar.ax.tick_params(labelsize=_FONT - 1)
+    fig.suptitle(f"{table.title}: chosen designs", fontsize=_FONT + 2)
     return _save(fig, path)
 
 
