@@ -55,3 +55,5 @@ smartquotes_action = "qe"
 
 html_theme = "furo"
 html_title = "C2 co-design suite"
+html_static_path = ["_static"]
+html_css_files = ["c2.css"]  # tables whose code wraps to fit the page
