@@ -184,3 +184,22 @@ def test_the_main_job_runs_as_written(tmp_path, monkeypatch, capsys):
     assert "runs/C2HalfCheetah-v0-c2-seed0-1" in captured.err
     assert (run / "summary.json").is_file() and (run / "best_design.xml").is_file()
     assert "best" in captured.out
+
+
+def test_the_own_robot_toml_block_is_the_python_blocks_spec():
+    """The own-robot guide's ``toml`` block is "the same spec as TOML": it reads
+    (``MorphSpec.from_toml``) as the spec its ``python`` block registers."""
+    import ast
+
+    from c2envs import MorphSpec
+
+    page = (ROOT / "docs" / "guides" / "own_robot.md").read_text()
+    (toml,) = re.findall(r"```toml\n(.*?)```", page, re.DOTALL)
+    python = next(b for b in re.findall(r"```python\n(.*?)```", page, re.DOTALL) if "SPEC = {" in b)
+    tree = ast.parse(python)
+    spec = next(
+        ast.literal_eval(node.value)
+        for node in tree.body
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "SPEC"
+    )
+    assert MorphSpec.from_toml(toml) == MorphSpec.from_dict(spec)
