@@ -15,7 +15,7 @@ JavaScript nor the network for it. This script checks a built site:
 Usage::
 
     python -m sphinx -b html docs /tmp/site             # or let --build do it
-    python docs/check_render.py /tmp/site --screenshot /tmp/env-page.png
+    python docs/check_render.py docs/_build/html --screenshot docs/_build/env-page.png
     python docs/check_render.py --build /tmp/site       # build, then check
 
 Exit status 0 when every check holds, 1 with one line per failure otherwise. The test is

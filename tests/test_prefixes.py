@@ -77,9 +77,16 @@ def test_which_methods_share_their_initial_phase():
     assert not shares_initial_phase(c2, _config("random", batch_size=17))
     assert not shares_initial_phase(_config("c2", n_initial_designs=0), _config("random"))
     assert set(SEARCH_ONLY_KEYS) <= set(c2)
-    # Derived from the registry: every method with c2's learners shares c2's phase.
+    # Derived from the registry: every method with c2's learners and no settings of its own
+    # shares c2's phase, whatever its search (random designs, the mixed-space searches, ...).
     same = {m for m in METHODS if initial_phase_key(_config(m)) == initial_phase_key(c2)}
-    assert same == {"c2", "random"}
+
+    def learners(spec):
+        return spec.individual, spec.population, spec.copy_population, dict(spec.settings)
+
+    expected = {m for m, s in METHODS.items() if learners(s) == learners(METHODS["c2"])}
+    assert same == expected and {"c2", "random"} <= same
+    assert not same & {"coadapt_tb", "coadapt_tp", "coadapt_sp", "c2_direct_copy", "c2_official"}
 
 
 # ----------------------------------------------------------------------------- a real sweep

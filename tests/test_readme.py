@@ -90,7 +90,7 @@ RUN_BY_TESTS = {
     "c2 run ... --resume": "tests/test_reliability.py::"
     "test_sigint_checkpoints_and_prints_how_to_resume",
     "c2 run --help": "tests/test_readme.py::test_c2_run_help_lists_every_config_key",
-    "python docs/check_render.py docs/_build/html --screenshot /tmp/env-page.png": "tests/"
+    "python docs/check_render.py docs/_build/html --screenshot docs/_build/env-page.png": "tests/"
     "test_docs_render.py::test_headless_chromium_draws_the_env_page_with_its_math",
     "python -m pytest tests/test_mujoco_envs.py -q": "tests/test_mujoco_envs.py",
     "python -m pytest "
