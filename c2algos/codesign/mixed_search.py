@@ -35,7 +35,7 @@ from __future__ import annotations
 import functools
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -45,10 +45,11 @@ from optuna.trial import TrialState
 from c2algos.codesign.search import (
     SearchRequest,
     SearchSpec,
-    optuna_search,
-    pso_search,
+    _bayesian_optimisation,
+    _particle_swarm,
     register_search,
 )
+from c2algos.codesign.studies import quiet_optuna
 
 __all__ = [
     "MIXED_SEARCHES",
@@ -186,34 +187,22 @@ def _rounded(objective: Any, space: MixedSpace) -> Any:
     return lambda designs: objective(space.round(designs))
 
 
-def _bo_rounded(r: SearchRequest) -> np.ndarray:
-    cfg, space = r.config, space_of(r)
-    result = optuna_search(
-        _rounded(r.surrogate, space),
-        r.names,
-        r.low,
-        r.high,
-        sampler=r.sampler,
-        seed=r.seed,
-        n_random=cfg.search_random_steps,
-        n_guided=cfg.search_bo_steps,
-        storage=r.storage,
-        study_name=r.study_name,
-        kappa=cfg.ucb_kappa,
-        user_attrs=r.user_attrs,
-    )
-    r.timing_s["save"] = result.timing_s["save"]
-    return space.round(result.best_design)
+def _rounded_search(search: Any) -> Any:
+    """``search`` on the continuous relaxation, each candidate scored and the result returned
+    rounded onto the grid (``bo-rounded``, ``pso-rounded``)."""
+
+    def rounded(r: SearchRequest) -> np.ndarray:
+        space = space_of(r)
+        return space.round(search(replace(r, surrogate=_rounded(r.surrogate, space))))
+
+    return rounded
 
 
-def _pso_rounded(r: SearchRequest) -> np.ndarray:
-    c, space = r.config, space_of(r)
-    swarm = dict(n_particles=c.pso_particles, iterations=c.pso_iterations, c1=c.pso_c1)
-    swarm.update(c2=c.pso_c2, w=c.pso_w, boundary=c.pso_boundary)
-    result = pso_search(_rounded(r.surrogate, space), r.low, r.high, seed=r.seed, **swarm)
-    return space.round(result.best_design)
+_bo_rounded = _rounded_search(_bayesian_optimisation)
+_pso_rounded = _rounded_search(_particle_swarm)
 
 
+@quiet_optuna()
 def tpe_search(
     objective: Any, space: MixedSpace, *, seed: int, n_random: int, n_guided: int
 ) -> tuple[np.ndarray, float]:
@@ -223,7 +212,6 @@ def tpe_search(
     ``CategoricalDistribution`` of their indices, continuous ones ``FloatDistribution``. The
     ``n_random`` startup trials are asked as one batch. Returns the best design and its value.
     """
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
     sampler = optuna.samplers.TPESampler(n_startup_trials=n_random, seed=seed)
     study = optuna.create_study(direction="maximize", sampler=sampler)
     dists: dict[str, optuna.distributions.BaseDistribution] = {}
