@@ -18,28 +18,7 @@ from importlib import metadata
 from pathlib import Path
 
 from c2bench.exit_codes import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_LOCKED
-
-PLUGIN_GROUPS = ("c2envs.envs", "c2algos.methods")
-
-
-def load_plugins(modules: list[str] = ()) -> None:
-    """Import the ``c2envs.envs`` / ``c2algos.methods`` entry points of installed packages
-    and ``modules`` (``--import``): importing registers their envs and methods; an entry point
-    that names a callable is called."""
-    import importlib
-
-    if modules and os.getcwd() not in sys.path and "" not in sys.path:
-        sys.path.insert(0, os.getcwd())  # as ``python -m`` does: modules of the current folder
-    for module in modules:
-        try:
-            importlib.import_module(module)
-        except ImportError as err:
-            raise ValueError(f"--import {module}: {err}") from None
-    for group in PLUGIN_GROUPS:
-        for entry in metadata.entry_points(group=group):
-            loaded = entry.load()
-            if callable(loaded):
-                loaded()
+from c2bench.plugins import PLUGIN_GROUPS, load_plugins  # noqa: F401 (public here too)
 
 
 def _version() -> str:
@@ -342,7 +321,6 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    import os
 
     if args.video and "DISPLAY" not in os.environ:  # headless: MuJoCo renders through EGL
         os.environ.setdefault("MUJOCO_GL", "egl")

@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from c2bench.leaderboard.experiment import RunSpec, plan_runs
+from c2bench.plugins import load_plugins
 from c2bench.rundir import RunDataError, RunDirectory
 
 PREFIX_MODULE = "c2bench.leaderboard.prefixes"
@@ -140,31 +141,6 @@ class PhaseRunSpec(RunSpec):
         ]
 
 
-# The entry-point groups of installed plug-ins, as ``c2`` loads them (c2bench.cli, which this
-# module cannot import: the sweep's runner imports this module, and the CLI the runner).
-_PLUGIN_GROUPS = ("c2envs.envs", "c2algos.methods")
-
-
-def _load_plugins(modules: Sequence[str]) -> None:
-    """What ``c2 --import MODULE`` loads: ``modules`` and the installed plug-ins."""
-    import importlib
-    import os
-    from importlib import metadata
-
-    if modules and os.getcwd() not in sys.path and "" not in sys.path:
-        sys.path.insert(0, os.getcwd())
-    for module in modules:
-        try:
-            importlib.import_module(module)
-        except ImportError as err:
-            raise ValueError(f"--import {module}: {err}") from None
-    for group in _PLUGIN_GROUPS:
-        for entry in metadata.entry_points(group=group):
-            loaded = entry.load()
-            if callable(loaded):
-                loaded()
-
-
 def _parser() -> argparse.ArgumentParser:
     """The phase child's arguments: ``--iterations N``, ``--import=M`` and the ``run ...``
     arguments :meth:`RunSpec.command` gives ``c2 run``."""
@@ -200,7 +176,7 @@ def main(argv: list[str] | None = None) -> int:
 
     args = _parser().parse_args(argv)
     try:
-        _load_plugins(args.imports)
+        load_plugins(args.imports)
         import c2envs  # noqa: F401  (registers the C2 envs)
 
         torch.set_num_threads(args.threads)
