@@ -272,7 +272,9 @@ def retrain_results(
     root = Path(root)
     experiment, _ = read_experiment(root)
     runs, _ = read_runs(root, experiment)
-    runs = [r for r in runs if r.complete]
+    # Seed-major order (every method's seed 0, then seed 1, ...) with the references first: an
+    # interrupted sweep already compares every method with the stock and random bodies.
+    runs = sorted((r for r in runs if r.complete), key=lambda r: (r.seed, r.label))
     trained = 0
     references: dict[tuple, RunRecord] = {}
     for run in runs:
@@ -280,6 +282,24 @@ def retrain_results(
         references.setdefault(
             (run.env_id, run.profile, json.dumps(env_kwargs, sort_keys=True)), run
         )
+    for (env_id, profile, kwargs_json), _run in references.items():
+        env_kwargs = json.loads(kwargs_json)
+        path = reference_file(root, env_id, ground)
+        entries = _read(path)
+        low, high, default = _env_box(env_id, env_kwargs)
+        for name, morph in reference_designs(low, high, default, n_random):
+            for seed in train_seeds:
+                config = retrain_config(env_id, profile, morph, seed, env_kwargs, overrides)
+                entry = {
+                    "design": name,
+                    "profile": profile,
+                    "train_seed": seed,
+                    "schedule": schedule_of(config),
+                }
+                label = f"{env_id} ({profile}, {env_kwargs or 'default env'}): {name}, seed {seed}"
+                trained += _retrain_once(path, entries, entry, config, f"retrain {label}", log)
+    for run in runs:
+        env_kwargs = {**(run.config.get("env_kwargs") or {}), **ground}
         chosen = chosen_design(run)
         if chosen is None:
             continue
@@ -298,22 +318,6 @@ def retrain_results(
             }
             label = f"{run.label}: chosen design (iteration {chosen['iteration']}), seed {seed}"
             trained += _retrain_once(path, entries, entry, config, f"retrain {label}", log)
-    for (env_id, profile, kwargs_json), _run in references.items():
-        env_kwargs = json.loads(kwargs_json)
-        path = reference_file(root, env_id, ground)
-        entries = _read(path)
-        low, high, default = _env_box(env_id, env_kwargs)
-        for name, morph in reference_designs(low, high, default, n_random):
-            for seed in train_seeds:
-                config = retrain_config(env_id, profile, morph, seed, env_kwargs, overrides)
-                entry = {
-                    "design": name,
-                    "profile": profile,
-                    "train_seed": seed,
-                    "schedule": schedule_of(config),
-                }
-                label = f"{env_id} ({profile}, {env_kwargs or 'default env'}): {name}, seed {seed}"
-                trained += _retrain_once(path, entries, entry, config, f"retrain {label}", log)
     return trained
 
 
