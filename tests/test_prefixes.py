@@ -74,6 +74,8 @@ def test_which_methods_share_their_initial_phase():
     assert not shares_initial_phase(c2, _config("c2_official"))  # the method's own settings
     # The search's settings act after the phase only; anything else ends the sharing.
     assert shares_initial_phase(c2, _config("random", search_bo_steps=7, pso_w=0.1))
+    assert shares_initial_phase(c2, _config("c2", design_guard="trust-region", guard_lcb_k=2.0))
+    assert not shares_initial_phase(c2, _config("c2", initial_design_rule="sobol"))
     assert not shares_initial_phase(c2, _config("random", batch_size=17))
     assert not shares_initial_phase(_config("c2", n_initial_designs=0), _config("random"))
     assert set(SEARCH_ONLY_KEYS) <= set(c2)
@@ -201,6 +203,26 @@ def test_the_option_is_off_by_default_and_reaches_the_resume_hint_and_the_phase_
         [("coadapt_tb", 0), ("coadapt_tp", 0)],
         [("coadapt_tb", 1), ("coadapt_tp", 1)],
     ]
+    # Arms of one question in groups of their own (a guard's group beside the plain one) share
+    # too; another initial-design rule does not.
+    arms = parse_experiment(
+        {
+            "name": "x",
+            "profile": "smoke",
+            "envs": [ENV],
+            "seeds": 1,
+            "methods": ["c2"],
+            "groups": {
+                "plain": {},
+                "guard": {"overrides": {"design_guard": "trust-region"}},
+                "sobol": {"overrides": {"initial_design_rule": "sobol"}},
+            },
+        },
+        source="test",
+    )
+    arm_specs = plan_runs(arms, Path("out"))
+    arm_configs = [(s, _config(s.method, **{k: json.loads(v) for k, v in s.overrides})) for s in arm_specs]
+    assert [[s.group for s in group] for group in sharing_sets(arm_configs)] == [["plain", "guard"]]
     from dataclasses import asdict
 
     phase = PhaseRunSpec(**asdict(specs[0]), iterations=5)

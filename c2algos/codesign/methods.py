@@ -200,6 +200,11 @@ SEARCH_ONLY_KEYS = (
     "pso_c2",
     "pso_w",
     "pso_boundary",
+    "design_guard",
+    "guard_lcb_k",
+    "trust_region_length",
+    "trust_region_successes",
+    "trust_region_failures",
 )
 """The config keys that only the design searches read (after the initial designs): two runs
 whose configs differ only in these (and in ``method``) run the same initial designs."""

@@ -6,8 +6,9 @@ compute the same records there, bit for bit (``c2`` and ``random``; ``coadapt_tb
 ``coadapt_tp``). With ``c2 bench run --share-prefixes`` the sweep (:mod:`.runner`) trains that
 phase once per set of such runs and branches the others from its checkpoint:
 
-1. per (group, env, seed), the runs to do are split into sets of equal
-   :func:`c2algos.codesign.methods.initial_phase_key` (the resolved config without ``method``,
+1. per (env, seed), the runs to do (of every group: arms of one question that differ only in
+   their search, such as ``design_guard``, sit in groups of their own) are split into sets of
+   equal :func:`c2algos.codesign.methods.initial_phase_key` (the resolved config without ``method``,
    ``device`` and :data:`~c2algos.codesign.methods.SEARCH_ONLY_KEYS`, plus the method's
    individual and population learners and copy flag, read from its
    :class:`~c2algos.codesign.MethodSpec`: no list of method names);
@@ -56,15 +57,15 @@ def shares_initial_phase(a: dict[str, Any], b: dict[str, Any]) -> bool:
 
 def sharing_sets(configs: Sequence[tuple[RunSpec, dict[str, Any]]]) -> list[list[RunSpec]]:
     """The runs of ``configs`` (each with its resolved config) split into sets that share
-    their initial-design phase (same group, env and seed, equal phase keys), each in the
-    order given, sets of two or more only."""
+    their initial-design phase (same env and seed, equal phase keys, whatever their groups),
+    each in the order given, sets of two or more only."""
     from c2algos.codesign.methods import initial_phase_key
 
     sets: dict[tuple, list[RunSpec]] = {}
     for spec, config in configs:
         if int(config["n_initial_designs"]) < 1:
             continue
-        key = (spec.group, spec.env_id, spec.seed, initial_phase_key(config))
+        key = (spec.env_id, spec.seed, initial_phase_key(config))
         sets.setdefault(key, []).append(spec)
     return [specs for specs in sets.values() if len(specs) > 1]
 
