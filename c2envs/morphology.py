@@ -72,9 +72,9 @@ being built) and call :meth:`MorphologyMixin._morph_from_reset_options` at the t
 from __future__ import annotations
 
 import functools
+import inspect
 import math
 import numbers
-import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -595,47 +595,68 @@ class MorphWrapper(gymnasium.Wrapper, RecordConstructorArgs):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
-        _refuse_unread_designs(self)
+        for outer in _wrappers_around(self):
+            _refuse_design_on(outer)
         check_reset_options(options)
         if options and options.get("morph") is not None:
             self.env.unwrapped.validate_morph(options["morph"])
         return self.env.reset(seed=seed, options=options)
 
 
+# Where SB3's VecEnv.set_attr("morph", m) lands. It assigns with a plain ``setattr`` on each
+# sub-env's outermost wrapper (stable-baselines3 2.9: DummyVecEnv and the SubprocVecEnv worker),
+# and a Gymnasium wrapper forwards no assignment (Gymnasium >= 1.0 has no ``__setattr__`` and no
+# ``__getattr__`` on ``Wrapper``). On a MorphWrapper, ``morph`` is a property that sets the
+# env's design; on any other wrapper (SB3's own ``Monitor``: ``make_vec_env`` without
+# ``wrapper_class=MorphWrapper``) it becomes an attribute of that wrapper, which nothing reads,
+# while SB3's ``get_attr("morph")`` returns it. c2envs patches no Gymnasium or SB3 class, so it
+# cannot intercept the assignment: MorphWrapper.reset refuses the stray design instead, at the
+# reset where it would have taken effect.
 _DESIGN_ATTRS = ("morph", "pending_morph")
 
 
-def _refuse_unread_designs(wrapper: MorphWrapper) -> None:
-    """Raise if a wrapper around ``wrapper`` holds a design of its own, which nothing reads.
+def _wrappers_around(wrapper: gymnasium.Wrapper) -> list[gymnasium.Wrapper]:
+    """The wrappers around ``wrapper``, innermost first; call it from ``wrapper.reset``.
 
-    SB3's ``VecEnv.set_attr("morph", m)`` assigns on each sub-env's outermost wrapper; when that
-    is SB3's ``Monitor``, ``m`` becomes an attribute of the Monitor and the body never changes.
-    Intercepting the assignment would mean patching ``Monitor`` or ``gymnasium.Wrapper``, so
-    the mistake is caught here instead, at the reset where the design would have taken effect.
-    The wrappers around this one appear only on the call stack of this reset (each wrapper's
-    ``reset`` calls the one beneath). The stray attribute is removed before raising, so the env
-    stays usable with its design unchanged.
+    A wrapper holds the env beneath it (``env``) and nothing links back to it, so the wrappers
+    around it are known only to their own ``reset`` calls, which are on the call stack: each
+    wrapper's ``reset`` calls the one beneath (``self.env.reset(...)``, directly or through
+    ``super().reset``). So they are the ``self`` of the frames above, each the wrapper whose
+    ``env`` is the one found before; the frames of a wrapper's own ``super().reset`` are
+    skipped, and the first frame of anything else (the vector env, the caller's code) ends the
+    list.
     """
-    inner, frame = wrapper, sys._getframe(2)  # 0: here, 1: MorphWrapper.reset, 2: its caller
+    around: list[gymnasium.Wrapper] = []
+    inner, frame = wrapper, inspect.currentframe()
+    frame = frame.f_back if frame is not None else None  # wrapper.reset, then its callers
     while frame is not None:
         outer = frame.f_locals.get("self")
-        if outer is inner:  # a wrapper's reset calling its super().reset
-            frame = frame.f_back
-            continue
-        if not isinstance(outer, gymnasium.Wrapper) or outer.env is not inner:
-            return
-        stray = [name for name in _DESIGN_ATTRS if name in vars(outer)]
-        if stray:
-            for name in stray:
-                delattr(outer, name)
-            raise ValueError(
-                f"{stray[0]} was assigned on the wrapper {type(outer).__name__}, which does not "
-                "pass it to the env (SB3's VecEnv.set_attr assigns on the outermost wrapper); "
-                "the design is unchanged. Set it with make_vec_env(..., "
-                "wrapper_class=c2envs.MorphWrapper), env_method('set_morph', m) or "
-                "c2envs.set_morphs(vec_env, designs)"
-            )
-        inner, frame = outer, frame.f_back
+        if outer is not inner:
+            if not isinstance(outer, gymnasium.Wrapper) or outer.env is not inner:
+                break
+            around.append(outer)
+            inner = outer
+        frame = frame.f_back
+    return around
+
+
+def _refuse_design_on(outer: gymnasium.Wrapper) -> None:
+    """Raise if ``outer``, a wrapper around a MorphWrapper, holds a design of its own.
+
+    The stray attribute is removed first, so the env stays usable with its design unchanged.
+    """
+    stray = [name for name in _DESIGN_ATTRS if name in vars(outer)]
+    if not stray:
+        return
+    for name in stray:
+        delattr(outer, name)
+    raise ValueError(
+        f"{stray[0]} was assigned on the wrapper {type(outer).__name__}, which does not "
+        "pass it to the env (SB3's VecEnv.set_attr assigns on the outermost wrapper); "
+        "the design is unchanged. Set it with make_vec_env(..., "
+        "wrapper_class=c2envs.MorphWrapper), env_method('set_morph', m) or "
+        "c2envs.set_morphs(vec_env, designs)"
+    )
 
 
 # The wrapper's name up to 0.2.0: env specs recorded then (Minari datasets, pickled specs)
