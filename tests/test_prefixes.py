@@ -221,7 +221,9 @@ def test_the_option_is_off_by_default_and_reaches_the_resume_hint_and_the_phase_
         source="test",
     )
     arm_specs = plan_runs(arms, Path("out"))
-    arm_configs = [(s, _config(s.method, **{k: json.loads(v) for k, v in s.overrides})) for s in arm_specs]
+    arm_configs = [
+        (s, _config(s.method, **{k: json.loads(v) for k, v in s.overrides})) for s in arm_specs
+    ]
     assert [[s.group for s in group] for group in sharing_sets(arm_configs)] == [["plain", "guard"]]
     from dataclasses import asdict
 
