@@ -757,7 +757,7 @@ def test_smoke_sweep_end_to_end(tmp_path: Path) -> None:
     md = (out / "LEADERBOARD.md").read_text()
     assert f"## {HC}" in md and "4 complete, 0 partial" in md and "## Problems" not in md
     results = json.loads((out / "results.json").read_text())
-    assert [(r["method"], r["seed"], r["status"]) for r in results["runs"]] == [
+    assert [(r["method"], r["seed"], r["status"]) for r in results["run_summaries"]] == [
         ("c2", 0, "complete"), ("c2", 1, "complete"), ("random", 0, "complete"), ("random", 1, "complete"),
     ]  # fmt: skip
     (table,) = results["tables"]
@@ -765,7 +765,7 @@ def test_smoke_sweep_end_to_end(tmp_path: Path) -> None:
     assert table["comparisons"][0]["p_all"] is not None
     assert (out / "plots" / f"returns_{HC}.png").is_file()
     mtimes = {r["run_dir"]: RunDirectory(out / r["run_dir"]).summary.stat().st_mtime_ns
-              for r in results["runs"]}  # fmt: skip
+              for r in results["run_summaries"]}  # fmt: skip
     proc = _c2(tmp_path, "bench", "run", experiment, "--out", str(out))
     assert proc.returncode == 0 and "4 complete (skipped)" in proc.stdout
     for run_dir, mtime in mtimes.items():

@@ -24,16 +24,24 @@ import c2envs  # noqa: F401  (registers the env ids the runs name)
 from c2algos.codesign import RunConfig
 from c2algos.codesign.loop import eval_seeds
 from c2bench.leaderboard import cli as bench_cli
-from c2bench.leaderboard.aggregate import PairCheck, best_so_far, build_report, table_columns
+from c2bench.leaderboard.aggregate import (
+    PairCheck,
+    Scale,
+    best_so_far,
+    build_report,
+    table_columns,
+)
 from c2bench.leaderboard.experiment import EXPERIMENT_JSON, parse_experiment, run_dir_for
 from c2bench.leaderboard.paper_table import PAPER_COMPARISONS, PAPER_METHOD_NAMES, PAPER_P_VALUES
 from c2bench.leaderboard.reading import read_runs
 from c2bench.leaderboard.render import (
     ablation_sentence,
+    csv_text,
     initial_note,
     ordering_sentence,
     pair_verdict,
     render_markdown,
+    report_to_dict,
     settings_lines,
 )
 from c2bench.leaderboard.report import ReportProblems, write_report
@@ -598,7 +606,9 @@ def test_report_files_and_plots(sweep: Path) -> None:
     assert hc["methods"]["c2"]["all"]["mean"] == pytest.approx(3.75)
     assert hc["methods"]["c2"]["later"]["mean"] == pytest.approx(5.0)
     assert hc["comparisons"][0]["a"] == "c2"
-    statuses = {(r["method"], r["seed"]): r["status"] for r in results["runs"] if r["env_id"] == HC}
+    statuses = {
+        (r["method"], r["seed"]): r["status"] for r in results["run_summaries"] if r["env_id"] == HC
+    }
     assert statuses[("random", 2)] == "partial" and statuses[("c2", 0)] == "complete"
     with open(sweep / "results.csv", newline="") as f:
         rows = list(csv.DictReader(f))
@@ -707,7 +717,8 @@ def test_normalised_scores_random_zero_best_one(tmp_path: Path) -> None:
     report = build_report(tmp_path)
     view = report.normalised
     hc, an = (next(t.slug for t in report.tables if t.env_id == e) for e in (HC, ant))
-    assert view.scale[hc] == (1.0, 5.0, "c2") and view.scale[an] == (250.0, 1050.0, "coadapt_tb")
+    assert view.scale[hc] == Scale(1.0, 5.0, "c2")
+    assert view.scale[an] == Scale(250.0, 1050.0, "coadapt_tb")
     assert view.per_table[hc]["c2"].mean == pytest.approx(1.0)
     assert view.per_table[hc]["random"].mean == pytest.approx(0.0)
     assert view.per_table[hc]["coadapt_tb"].mean == pytest.approx(1.5 / 4)
@@ -918,9 +929,7 @@ def test_surrogate_fidelity_table(tmp_path: Path) -> None:
     assert float(rows[("c2", "probe_spearman")]["value"]) == pytest.approx(np.mean(per_seed["c2"]))
     assert ("random", "probe_spearman") not in rows
     results = json.loads((tmp_path / "results.json").read_text())
-    assert results["tables"][0]["probe"]["methods"]["c2"]["seed_spearman"]["1"] == pytest.approx(
-        per_seed["c2"][1]
-    )
+    assert results["tables"][0]["probes"]["c2"]["seed_rho"]["1"] == pytest.approx(per_seed["c2"][1])
 
 
 def test_a_malformed_probe_is_a_problem_and_its_run_leaves_the_probe_table(tmp_path: Path) -> None:
@@ -1029,9 +1038,9 @@ COMMITTED = sorted(p.parent.name for p in (REPO / "benchmarks/results").glob("*/
 
 @pytest.mark.parametrize("name", COMMITTED)
 def test_the_committed_reports_regenerate(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Each committed LEADERBOARD.md is what `c2 bench report benchmarks/results/NAME
-    --complete-only` writes today, but for the time it was generated (so a change of the
-    report's code regenerates them, and a clone reproduces them)."""
+    """Each committed LEADERBOARD.md, results.json and results.csv is what `c2 bench report
+    benchmarks/results/NAME --complete-only` writes today, but for the time it was generated
+    (so a change of the report's code regenerates them, and a clone reproduces them)."""
     monkeypatch.chdir(REPO)
     root = Path("benchmarks/results") / name
     report = build_report(root, complete_only=True)
@@ -1042,6 +1051,9 @@ def test_the_committed_reports_regenerate(name: str, monkeypatch: pytest.MonkeyP
     committed = (root / "LEADERBOARD.md").read_text()
     report.generated = committed.split("Generated ", 1)[1].split(" ", 1)[0]
     assert render_markdown(report, images) == committed
+    data = report_to_dict(report)
+    assert data == json.loads((root / "results.json").read_text())
+    assert csv_text(data) == (root / "results.csv").read_text()
 
 
 def test_a_pair_the_paper_found_no_difference_in_claims_no_order(tmp_path: Path) -> None:

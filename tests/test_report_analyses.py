@@ -59,7 +59,7 @@ def test_a_registered_analysis_is_in_every_view(tmp_path: Path, registered) -> N
     (table,) = report.tables
     assert table.extras["best_seed"] == BestSeed({"c2": 1, "random": 1}, {"c2": 9.0, "random": 4.0})
     (entry,) = json.loads((tmp_path / "results.json").read_text())["tables"]
-    assert entry["best_seed"] == {
+    assert entry["extras"]["best_seed"] == {
         "best": {"c2": 1, "random": 1},
         "value": {"c2": 9.0, "random": 4.0},
     }
@@ -68,12 +68,15 @@ def test_a_registered_analysis_is_in_every_view(tmp_path: Path, registered) -> N
     unregister("best_seed")  # gone from the next report
     report = write_report(tmp_path, plots=False)
     assert report.tables[0].extras == {}
-    assert "best_seed" not in json.loads((tmp_path / "results.json").read_text())["tables"][0]
+    assert (
+        "best_seed"
+        not in json.loads((tmp_path / "results.json").read_text())["tables"][0]["extras"]
+    )
     assert "#### Best seed" not in (tmp_path / "LEADERBOARD.md").read_text()
 
 
 def test_register_refuses_taken_or_bad_names(registered) -> None:
-    for name, why in (("best_seed", "registered already"), ("probe", "a built-in key"),
+    for name, why in (("best_seed", "registered already"), ("probes", "a built-in key"),
                       ("best seed", "not an identifier")):  # fmt: skip
         with pytest.raises(ValueError, match=f"analysis name '{name}': {why}"):
             register(Analysis(name, best_seed))

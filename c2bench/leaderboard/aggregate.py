@@ -74,7 +74,12 @@ from c2bench.leaderboard.analyses.ablations import (
     ablation_stats,
 )
 from c2bench.leaderboard.analyses.beta import beta_stats
-from c2bench.leaderboard.analyses.budget import BUDGET_POINTS, best_so_far, budget_matched
+from c2bench.leaderboard.analyses.budget import (
+    BUDGET_POINTS,
+    best_so_far,
+    budget_matched,
+    table_budget,
+)
 from c2bench.leaderboard.analyses.common import (
     _IDENTITY,
     _arms,
@@ -114,6 +119,7 @@ from c2bench.leaderboard.model import (
     AblationMethod,
     AblationStats,
     BetaStats,
+    Budget,
     BudgetCurve,
     BudgetMatched,
     Cell,
@@ -124,10 +130,14 @@ from c2bench.leaderboard.model import (
     NormalisedScores,
     OrderingCheck,
     PairCheck,
+    PaperPValue,
+    PaperReference,
     ProbeStats,
     Report,
     RetrainStats,
     ReturnTerms,
+    RunSummary,
+    Scale,
     Table,
     cell,
     relative,
@@ -144,16 +154,18 @@ from c2bench.leaderboard.retrain import read_retrains
 
 __all__ = [
     # the model (c2bench.leaderboard.model)
-    "SIGNIFICANT", "AblationMethod", "AblationStats", "BetaStats", "BudgetCurve",
+    "SIGNIFICANT", "AblationMethod", "AblationStats", "BetaStats", "Budget", "BudgetCurve",
     "BudgetMatched", "Cell", "ClaimCheck", "Comparison", "InitialMatch", "MethodStats",
-    "NormalisedScores", "OrderingCheck", "PairCheck", "ProbeStats", "Report", "RetrainStats",
-    "ReturnTerms", "Table", "cell", "relative",
+    "NormalisedScores", "OrderingCheck", "PairCheck", "PaperPValue", "PaperReference",
+    "ProbeStats", "Report", "RetrainStats", "ReturnTerms", "RunSummary", "Scale", "Table", "cell",
+    "relative",
     # the analyses (c2bench.leaderboard.analyses.*)
     "ALL_COLUMNS", "BUDGET_POINTS", "FIRST_EPISODES", "FORWARD_TERMS", "SURVIVAL_TERMS",
     "ablation_stats", "arm_of", "comparisons", "best_so_far", "beta_stats", "budget_matched",
     "initial_matches", "method_settings", "method_stats", "normalised_scores",
     "ordering_checks", "pair_check", "paper_means", "paper_pairs", "probe_comparisons",
-    "probe_stats", "read_probes", "retrain_stats", "return_terms", "table_columns",
+    "probe_stats", "read_probes", "retrain_stats", "return_terms", "table_budget",
+    "table_columns",
     # read by this module, importable from here as before
     "Problem", "RunRecord",
     # this module's
@@ -241,7 +253,7 @@ def build_table(
         slug=_slug(group, env_id, budget_key, bool(variant), task),
         settings=method_settings(runs),
         runs=runs,
-        empty_runs=[r for r in runs if not r.designs],
+        budget=table_budget(runs),
         columns=table_columns(max((len(r.designs) for r in with_data), default=0)),
         methods=methods,
         comparisons=comparisons(env_id, methods, pairs, paper=not ablation),

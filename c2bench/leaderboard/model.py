@@ -10,6 +10,7 @@ field of :class:`Table`   dataclass                     filled by
 ``methods``               :class:`MethodStats`          :mod:`~.analyses.returns`
 ``comparisons``           :class:`Comparison`           :mod:`~.analyses.returns`
 ``initial_matches``       :class:`InitialMatch`         :mod:`~.analyses.returns`
+``budget``                :class:`Budget`               :mod:`~.analyses.budget`
 ``ordering_checks``       :class:`OrderingCheck`        :mod:`~.analyses.paper`
 ``paper_means``           :class:`Cell`                 :mod:`~.analyses.paper`
 ``paper_pairs``           :class:`PairCheck`            :mod:`~.analyses.paper`
@@ -23,22 +24,39 @@ field of :class:`Table`   dataclass                     filled by
 ========================  ============================  ==========================================
 
 :attr:`Report.normalised` (:class:`NormalisedScores`) is :mod:`~.analyses.normalised`'s.
+
+The tree of these dataclasses is the report: the JSON view is ``dataclasses.asdict`` of it
+(:mod:`~c2bench.leaderboard.views.results_json`), so what the report derives from other fields
+(a verdict, a count, a mean over seeds) is a field too, ``field(init=False)`` set in
+``__post_init__``, and so written. The runs a :class:`MethodStats`, :class:`Table` or
+:class:`Report` is made from are its ``runs`` attribute, an ``InitVar`` and no field: the JSON
+has what the report reads of them (:attr:`MethodStats.returns`, :attr:`Report.run_summaries`),
+not their records.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import InitVar, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from c2bench.leaderboard.paper_table import PaperAblation
-from c2bench.leaderboard.reading import Problem, RunRecord
+from c2bench.leaderboard.paper_table import (
+    PAPER_BUDGET,
+    PAPER_ITERATIONS,
+    PAPER_P_VALUES,
+    PAPER_TABLE,
+    PaperAblation,
+    PaperRow,
+)
+from c2bench.leaderboard.reading import BUDGET_KEYS, Problem, RunRecord
 from c2bench.leaderboard.stats import Interval, can_reach, mean_std
 
 SIGNIFICANT = 0.05  # the p-value below which a difference "appears"
+# The config keys of Budget: the keys runs pooled into one table share, and the initial rule.
+BUDGET_CONFIG = (*BUDGET_KEYS, "initial_design_rule")
 
 
 @dataclass
@@ -60,10 +78,11 @@ def cell(values: Sequence[float]) -> Cell | None:
 
 @dataclass
 class MethodStats:
-    """Aggregates of one method in one table."""
+    """Aggregates of one method in one table (``runs``: its runs, kept as an attribute, not a
+    field: the JSON view has their returns, ``returns``)."""
 
     method: str
-    runs: list[RunRecord]
+    runs: InitVar[list[RunRecord]]
     cells: dict[int, Cell]  # design iteration -> over seeds
     seed_means: dict[int, float]  # seed -> mean over all its design iterations
     initial_means: dict[int, float]  # seed -> mean over its initial-design iterations
@@ -74,14 +93,15 @@ class MethodStats:
     later: Cell | None
     iqm: Interval
     later_iqm: Interval | None
+    n_seeds: int = field(init=False)
+    partial_seeds: list[int] = field(init=False)
+    returns: dict[int, list[float]] = field(init=False)  # seed -> eval return per iteration
 
-    @property
-    def n_seeds(self) -> int:
-        return len(self.seed_means)
-
-    @property
-    def partial_seeds(self) -> list[int]:
-        return sorted(r.seed for r in self.runs if not r.complete)
+    def __post_init__(self, runs: list[RunRecord]) -> None:
+        self.runs = runs
+        self.n_seeds = len(self.seed_means)
+        self.partial_seeds = sorted(r.seed for r in runs if not r.complete)
+        self.returns = {r.seed: r.returns.tolist() for r in runs}
 
 
 @dataclass
@@ -99,11 +119,11 @@ class Comparison:
     p_later_exact: float | None = None
     p_later_floor: float | None = None
     poi_later: Interval | None = None
+    # too few seeds for the exact test to reach p < SIGNIFICANT
+    underpowered: bool = field(init=False)
 
-    @property
-    def underpowered(self) -> bool:
-        """Too few seeds for the exact test to reach p < :data:`SIGNIFICANT`."""
-        return self.p_later_floor is not None and self.p_later_floor >= SIGNIFICANT
+    def __post_init__(self) -> None:
+        self.underpowered = self.p_later_floor is not None and self.p_later_floor >= SIGNIFICANT
 
 
 @dataclass
@@ -122,34 +142,28 @@ class PairCheck:
     paper_p: float | None = None
     p_exact: float | None = None  # the exact Mann-Whitney test's
     poi: Interval | None = None  # P(a > b), with its bootstrap interval
+    # Ours puts a above b, as the paper does.
+    same_order: bool = field(init=False)
+    # So few seeds that the exact rank test cannot reach p < SIGNIFICANT (3 vs 3: 0.10 at
+    # best), whatever Welch's p says.
+    underpowered: bool = field(init=False)
+    # Our difference is significant: Welch's p < SIGNIFICANT and the exact Mann-Whitney p too
+    # (so never at an n where the exact test cannot reach it).
+    significant: bool = field(init=False)
+    # The paper's a > b appears: the same order and significant.
+    appears: bool = field(init=False)
+    # The paper's own test found a difference (None: it prints no p for the pair).
+    paper_differs: bool | None = field(init=False)
 
-    @property
-    def same_order(self) -> bool:
-        """Ours puts ``a`` above ``b``, as the paper does."""
-        return self.mean_a > self.mean_b
-
-    @property
-    def underpowered(self) -> bool:
-        """So few seeds that the exact rank test cannot reach p < :data:`SIGNIFICANT`
-        (3 vs 3: 0.10 at best), whatever Welch's p says."""
-        return not can_reach(self.n_a, self.n_b, SIGNIFICANT)
-
-    @property
-    def significant(self) -> bool:
-        """Our difference is significant: Welch's p < :data:`SIGNIFICANT` and the exact
-        Mann-Whitney p too (so never at an n where the exact test cannot reach it)."""
+    def __post_init__(self) -> None:
+        self.same_order = self.mean_a > self.mean_b
+        self.underpowered = not can_reach(self.n_a, self.n_b, SIGNIFICANT)
         exact = self.p_exact is None or self.p_exact < SIGNIFICANT
-        return self.p is not None and self.p < SIGNIFICANT and exact and not self.underpowered
-
-    @property
-    def appears(self) -> bool:
-        """The paper's ``a > b`` appears: the same order and significant."""
-        return self.same_order and self.significant
-
-    @property
-    def paper_differs(self) -> bool | None:
-        """The paper's own test found a difference (``None``: it prints no p for the pair)."""
-        return None if self.paper_p is None else self.paper_p < SIGNIFICANT
+        self.significant = (
+            self.p is not None and self.p < SIGNIFICANT and exact and not self.underpowered
+        )
+        self.appears = self.same_order and self.significant
+        self.paper_differs = None if self.paper_p is None else self.paper_p < SIGNIFICANT
 
 
 @dataclass
@@ -167,23 +181,23 @@ class OrderingCheck:
     means: dict[str, float]
     pairs: list[PairCheck]
     arm: str = ""  # the control arm whose methods these are ("": the group's own)
+    # Every claimed pair in the paper's order, no other pair significantly reversed.
+    same_order: bool = field(init=False)
+    # The same order, and every claimed pair appears.
+    appears: bool = field(init=False)
+
+    def __post_init__(self) -> None:
+        claimed = self.claimed
+        self.same_order = all(
+            pair.same_order if pair in claimed else pair.same_order or not pair.significant
+            for pair in self.pairs
+        )
+        self.appears = self.same_order and all(pair.appears for pair in claimed)
 
     @property
     def claimed(self) -> list[PairCheck]:
         """The pairs whose order the paper claims (all but those it found no difference in)."""
         return [pair for pair in self.pairs if pair.paper_differs is not False]
-
-    @property
-    def same_order(self) -> bool:
-        """Every claimed pair in the paper's order, no other pair significantly reversed."""
-        return all(
-            pair.same_order if pair in self.claimed else pair.same_order or not pair.significant
-            for pair in self.pairs
-        )
-
-    @property
-    def appears(self) -> bool:
-        return self.same_order and all(pair.appears for pair in self.claimed)
 
 
 @dataclass
@@ -195,6 +209,17 @@ class InitialMatch:
     b: str
     identical: int
     shared: int
+
+
+@dataclass
+class Budget:
+    """What each run of a table was set to do and what it used: ``config``, the first run's
+    value of each of :data:`BUDGET_CONFIG` it has (a key its config predates is absent);
+    ``env_steps`` and ``design_seconds``, means over the complete runs (``None``: none)."""
+
+    config: dict[str, Any]
+    env_steps: float | None  # env steps of a complete run
+    design_seconds: float | None  # wall time of its design iterations
 
 
 @dataclass
@@ -246,18 +271,15 @@ class ProbeStats:
     # seed -> mean over its iterations of Spearman(mean design scale, zero-shot return): what
     # ranking the probe designs by overall size alone gives, the baseline of the surrogate's
     seed_size_rho: dict[int, float] = field(default_factory=dict)
+    # over seeds, of the per-seed means above
+    mean_rho: Cell | None = field(init=False)
+    mean_overestimation: Cell | None = field(init=False)
+    mean_size_rho: Cell | None = field(init=False)
 
-    @property
-    def mean_size_rho(self) -> Cell | None:
-        return cell(list(self.seed_size_rho.values()))
-
-    @property
-    def mean_rho(self) -> Cell | None:
-        return cell(list(self.seed_rho.values()))
-
-    @property
-    def mean_overestimation(self) -> Cell | None:
-        return cell(list(self.seed_overestimation.values()))
+    def __post_init__(self) -> None:
+        self.mean_rho = cell(list(self.seed_rho.values()))
+        self.mean_overestimation = cell(list(self.seed_overestimation.values()))
+        self.mean_size_rho = cell(list(self.seed_size_rho.values()))
 
 
 @dataclass
@@ -271,12 +293,11 @@ class ClaimCheck:
     mean_b: float | None
     p_value: float | None
     arm: str = ""
+    holds: bool | None = field(init=False)  # a's mean above b's (None: one has none)
 
-    @property
-    def holds(self) -> bool | None:
-        if self.mean_a is None or self.mean_b is None:
-            return None
-        return self.mean_a > self.mean_b
+    def __post_init__(self) -> None:
+        missing = self.mean_a is None or self.mean_b is None
+        self.holds = None if missing else self.mean_a > self.mean_b
 
 
 @dataclass
@@ -331,6 +352,12 @@ class ReturnTerms:
     survival: dict[int, float]
     other: dict[int, float]
     total: dict[int, float]
+    survival_share: float | None = field(init=False)  # share(survival)
+    forward_share: float | None = field(init=False)  # share(forward)
+
+    def __post_init__(self) -> None:
+        self.survival_share = self.share(self.survival)
+        self.forward_share = self.share(self.forward)
 
     def share(self, part: dict[int, float]) -> float | None:
         """``part``'s share of the return, over every seed's episodes (None: no return)."""
@@ -340,14 +367,16 @@ class ReturnTerms:
 
 @dataclass
 class Table:
-    """Everything the leaderboard says about the runs of one group and env at one budget."""
+    """Everything the leaderboard says about the runs of one group and env at one budget
+    (``runs``, and ``empty_runs``, those without a design record, are attributes, not fields:
+    the JSON view has each method's returns and :attr:`Report.run_summaries`)."""
 
     group: str
     env_id: str
     slug: str
     settings: dict[str, dict[str, Any]]  # config key -> method -> value, where methods differ
-    runs: list[RunRecord]
-    empty_runs: list[RunRecord]
+    runs: InitVar[list[RunRecord]]
+    budget: Budget
     columns: list[int]
     methods: dict[str, MethodStats]
     comparisons: list[Comparison]
@@ -368,10 +397,23 @@ class Table:
     # name -> part of each analysis registered in c2bench.leaderboard.analyses.registry
     extras: dict[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self, runs: list[RunRecord]) -> None:
+        self.runs = runs
+        self.empty_runs = [r for r in runs if not r.designs]
+
     @property
     def title(self) -> str:
         label = ", ".join(filter(None, [self.task, self.variant]))
         return f"{self.env_id} ({label})" if label else self.env_id
+
+
+@dataclass
+class Scale:
+    """What a table's normalised scores are relative to: the means that score 0 and 1."""
+
+    zero: float  # the mean of the table's random method
+    one: float  # the mean of its best method
+    best: str
 
 
 @dataclass
@@ -381,7 +423,7 @@ class NormalisedScores:
     robots, the IQM of the pooled per-seed scores with a bootstrap stratified by robot."""
 
     tables: dict[str, str]  # slug -> title of each table normalised
-    scale: dict[str, tuple[float, float, str]]  # slug -> (zero, one, best method)
+    scale: dict[str, Scale]  # slug -> its scale
     per_table: dict[str, dict[str, Cell]]  # slug -> method -> over seeds
     aggregate: dict[str, Interval]  # method (the groups' own) -> IQM [CI] over robots
     robots: dict[str, int]  # method -> how many tables the aggregate pools
@@ -391,19 +433,82 @@ class NormalisedScores:
 
 
 @dataclass
+class RunSummary:
+    """One usable run directory, as the report lists it."""
+
+    group: str
+    env_id: str
+    method: str
+    seed: int
+    profile: str
+    status: str  # "complete" or "partial"
+    design_iterations: int
+    eval_returns: list[float]
+    run_dir: Path
+
+    @classmethod
+    def of(cls, run: RunRecord) -> RunSummary:
+        return cls(
+            group=run.group,
+            env_id=run.env_id,
+            method=run.method,
+            seed=run.seed,
+            profile=run.profile,
+            status="complete" if run.complete else "partial",
+            design_iterations=len(run.designs),
+            eval_returns=run.returns.tolist(),
+            run_dir=run.run_dir,
+        )
+
+
+@dataclass
+class PaperPValue:
+    """One p-value the paper prints, between methods ``a`` and ``b``."""
+
+    a: str
+    b: str
+    p_value: float
+
+
+@dataclass
+class PaperReference:
+    """The paper's numbers the report compares against (:mod:`~c2bench.leaderboard.paper_table`):
+    its budget, its table's columns (1-based design iterations), its table and its p-values."""
+
+    budget: str = PAPER_BUDGET
+    iterations: list[int] = field(default_factory=lambda: list(PAPER_ITERATIONS))
+    table: dict[str, dict[str, PaperRow]] = field(
+        default_factory=lambda: {env_id: dict(rows) for env_id, rows in PAPER_TABLE.items()}
+    )
+    p_values: dict[str, list[PaperPValue]] = field(
+        default_factory=lambda: {
+            env_id: [PaperPValue(a, b, p) for (a, b), p in pv.items()]
+            for env_id, pv in PAPER_P_VALUES.items()
+        }
+    )
+
+
+@dataclass
 class Report:
-    """The whole leaderboard."""
+    """The whole leaderboard (``runs``: the usable runs, an attribute, not a field; the JSON
+    view lists them as ``run_summaries``)."""
 
     root: Path
     name: str
     description: str
-    generated: str
-    runs: list[RunRecord]
+    generated: str  # UTC, ISO 8601
+    runs: InitVar[list[RunRecord]]
     problems: list[Problem]
     tables: list[Table]
     missing: list[str]  # labels of planned runs with no usable run directory
     groups: dict[str, str] = field(default_factory=dict)  # group -> description
     normalised: NormalisedScores | None = None
+    paper: PaperReference = field(default_factory=PaperReference)
+    run_summaries: list[RunSummary] = field(init=False)
+
+    def __post_init__(self, runs: list[RunRecord]) -> None:
+        self.runs = runs
+        self.run_summaries = [RunSummary.of(run) for run in runs]
 
 
 def relative(report: Report, path: Path) -> str:

@@ -1,6 +1,6 @@
 """Rendering a :class:`~c2bench.leaderboard.model.Report`: ``LEADERBOARD.md``,
-``results.json`` and ``results.csv``. Every sentence the report says is built here, from the
-numbers :mod:`~c2bench.leaderboard.analyses` computed (the figures are
+``results.json`` and ``results.csv``. Every sentence the report says is built by the views,
+from the numbers :mod:`~c2bench.leaderboard.analyses` computed (the figures are
 :mod:`~c2bench.leaderboard.plots`'s, passed in as paths).
 
 The headlines are worded by one rule (:func:`pair_verdict`): a pair of the paper's ordering
@@ -56,11 +56,11 @@ from c2bench.leaderboard.views.markdown import (
 from c2bench.leaderboard.views.results_csv import (
     CSV_FIELDS,
     csv_rows,
+    csv_text,
 )
 from c2bench.leaderboard.views.results_json import (
-    _cell_dict,
-    _pair_dict,
-    _seeds,
+    SCHEMA_VERSION,
+    plain,
     report_to_dict,
 )
 from c2bench.leaderboard.views.words import (
@@ -87,15 +87,18 @@ __all__ = [
     "NORMALISED_NOTE",
     "PROBE_NOTE",
     "RETRAIN_NOTE",
+    "SCHEMA_VERSION",
     "STATISTICS_NOTE",
     "TERMS_NOTE",
     "ablation_quantity",
     "ablation_sentence",
     "csv_rows",
+    "csv_text",
     "describe_budget",
     "initial_note",
     "ordering_sentence",
     "pair_verdict",
+    "plain",
     "render_markdown",
     "report_to_dict",
     "settings_lines",
@@ -120,7 +123,6 @@ _PRIVATE = (
     _ablation_section,
     _beta_table,
     _budget_table,
-    _cell_dict,
     _claims_verdict,
     _comparison_table,
     _drop_empty,
@@ -134,11 +136,9 @@ _PRIVATE = (
     _number,
     _ordering_check_sentence,
     _p_text,
-    _pair_dict,
     _paper_section,
     _probe_section,
     _retrain_section,
-    _seeds,
     _span,
     _split_table,
     _table,

@@ -5,21 +5,20 @@ The steps are separate modules: :mod:`~c2bench.leaderboard.reading` (run directo
 :class:`~c2bench.rundir.RunDirectory`, and their problems), :mod:`~c2bench.leaderboard.aggregate`
 (the runs grouped into tables, each part computed by one of :mod:`~c2bench.leaderboard.analyses`
 into the dataclasses of :mod:`~c2bench.leaderboard.model`), :mod:`~c2bench.leaderboard.plots`
-(figures) and :mod:`~c2bench.leaderboard.views` (the Markdown, JSON and CSV views; the CSV rows
-are read from the JSON view's dict); each imports only the ones before it.
+(figures) and :mod:`~c2bench.leaderboard.views` (the Markdown, JSON and CSV views: the JSON is
+``dataclasses.asdict`` of the model, the CSV rows are read from that dict); each imports only
+the ones before it.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 from pathlib import Path
 
 from c2bench.leaderboard.aggregate import build_report
 from c2bench.leaderboard.model import Report
 from c2bench.leaderboard.views.markdown import render_markdown
-from c2bench.leaderboard.views.results_csv import CSV_FIELDS, csv_rows
+from c2bench.leaderboard.views.results_csv import csv_text
 from c2bench.leaderboard.views.results_json import report_to_dict
 from c2bench.rundir import atomic_write_text
 
@@ -53,9 +52,5 @@ def write_report(
     atomic_write_text(root / "LEADERBOARD.md", render_markdown(report, images))
     data = report_to_dict(report)  # results.json; results.csv is read from the same dict
     atomic_write_text(root / "results.json", json.dumps(data, indent=2) + "\n")
-    text = io.StringIO()
-    writer = csv.DictWriter(text, fieldnames=CSV_FIELDS, lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(csv_rows(data))
-    atomic_write_text(root / "results.csv", text.getvalue())
+    atomic_write_text(root / "results.csv", csv_text(data))
     return report

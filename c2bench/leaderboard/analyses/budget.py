@@ -1,17 +1,37 @@
-"""Budget-matched returns: the best evaluation return so far against env steps
-(:attr:`Table.budget_matched`)."""
+"""The budget of a table's runs (:attr:`Table.budget`) and the budget-matched returns: the best
+evaluation return so far against env steps (:attr:`Table.budget_matched`)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from c2bench.leaderboard.model import BudgetCurve, BudgetMatched, MethodStats, cell
+from c2bench.leaderboard.model import (
+    BUDGET_CONFIG,
+    Budget,
+    BudgetCurve,
+    BudgetMatched,
+    MethodStats,
+    cell,
+)
 from c2bench.leaderboard.reading import RunRecord
 
 BUDGET_POINTS = (0.25, 0.5, 1.0)  # budget-matched cells, as shares of the common budget
 
 
-# ----------------------------------------------------------------------------- budget, beta
+def table_budget(runs: list[RunRecord]) -> Budget:
+    """The budget of ``runs`` (one table's, which share it): the first run's config and the
+    mean env steps and design-iteration wall time of the complete runs."""
+    config = runs[0].config
+    done = [r for r in runs if r.complete and r.designs]
+    steps = [int(r.designs[-1]["env_steps"]) for r in done]
+    seconds = [sum(float(d.get("wall_time_s", 0.0)) for d in r.designs) for r in done]
+    return Budget(
+        config={k: config[k] for k in BUDGET_CONFIG if k in config},
+        env_steps=float(np.mean(steps)) if done else None,
+        design_seconds=float(np.mean(seconds)) if done else None,
+    )
+
+
 def best_so_far(run: RunRecord, steps: float) -> float | None:
     """The best eval return among the run's design records within ``steps`` env steps;
     ``None`` before its first record or past its last (it did not spend that budget)."""

@@ -8,7 +8,7 @@ from collections import defaultdict
 import numpy as np
 
 from c2bench.leaderboard.analyses.common import arm_of
-from c2bench.leaderboard.model import NormalisedScores, Table, cell
+from c2bench.leaderboard.model import NormalisedScores, Scale, Table, cell
 from c2bench.leaderboard.stats import iqm, normalised, stratified_bootstrap_ci
 
 
@@ -29,7 +29,7 @@ def normalised_scores(tables: list[Table]) -> NormalisedScores | None:
             continue
         if one - zero < (later["random"].later.std or 0.0):
             out.ill_conditioned.add(table.slug)
-        out.tables[table.slug], out.scale[table.slug] = table.title, (zero, one, best)
+        out.tables[table.slug], out.scale[table.slug] = table.title, Scale(zero, one, best)
         out.per_table[table.slug] = {}
         for m, s in later.items():
             scores = normalised(list(s.later_means.values()), zero, one)

@@ -4,14 +4,14 @@ An :class:`Analysis` is a name, a ``compute(table)`` that returns a dataclass of
 ``None``: nothing to say about that table) and, optionally, a ``markdown(part)`` that words it.
 :func:`~c2bench.leaderboard.aggregate.build_table` calls each registered analysis once the
 table's built-in parts are filled (so ``compute`` reads ``table.methods``, their runs, ...) and
-stores the result in ``table.extras[name]``; the JSON view writes it as
-``dataclasses.asdict(part)`` under ``tables[i][name]`` of ``results.json``, and the Markdown
-view appends ``markdown(part)`` at the end of the table's section. No other file changes: the
-model, the views and the CSV stay as they are.
+stores the result in ``table.extras[name]``; ``results.json``, ``dataclasses.asdict`` of the
+report, then has it under ``tables[i]["extras"][name]``, and the Markdown view appends
+``markdown(part)`` at the end of the table's section. No other file changes: the model, the
+views and the CSV stay as they are.
 
 ==============  ===========================================================================
-``name``        the key in ``Table.extras`` and in the table's entry of ``results.json``; an
-                identifier that no built-in key of that entry uses
+``name``        the key in ``Table.extras`` and in ``extras`` of the table's entry of
+                ``results.json``; an identifier that is no field of :class:`Table`
 ``compute``     ``(Table) -> dataclass | None``; numbers only (int-keyed dicts are fine: JSON
                 writes their keys as strings)
 ``markdown``    ``(part) -> list[str]``: the lines of its Markdown section (``None``: JSON only)
@@ -30,32 +30,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from c2bench.leaderboard.model import Table
+
 # The modules of this package that register an analysis, imported by :func:`analyses`.
 MODULES: tuple[str, ...] = ()
 
-# Keys of a table's entry in results.json (c2bench.leaderboard.views.results_json).
-RESERVED = frozenset(
-    [
-        "group",
-        "env_id",
-        "slug",
-        "budget",
-        "columns",
-        "methods",
-        "comparisons",
-        "ordering",
-        "paper_ordering",
-        "ordering_sentence",
-        "paper_pairs",
-        "paper_layout_means",
-        "budget_matched",
-        "beta",
-        "return_terms",
-        "retrain",
-        "probe",
-        "ablation",
-    ]
-)
+# The built-in parts of a table, which no analysis may be named like.
+RESERVED = frozenset(f.name for f in dataclasses.fields(Table))
 
 
 @dataclass(frozen=True)
@@ -74,8 +55,8 @@ def register(analysis: Analysis) -> Analysis:
     """Add ``analysis`` to every report made from now on; returns it.
 
     Raises:
-        ValueError: its name is not an identifier, is a built-in key of the table's JSON entry
-            or is registered already (nothing is registered).
+        ValueError: its name is not an identifier, is a field of :class:`Table` or is
+            registered already (nothing is registered).
     """
     name = analysis.name
     if not name.isidentifier() or name in RESERVED or name in _REGISTERED:
@@ -125,19 +106,3 @@ def markdown_sections(extras: dict[str, Any]) -> list[str]:
         if analysis.name in extras and analysis.markdown is not None:
             lines += analysis.markdown(extras[analysis.name])
     return lines
-
-
-def json_parts(extras: dict[str, Any]) -> dict[str, Any]:
-    """``results.json``'s entries of a table's registered parts: ``dataclasses.asdict`` each
-    (numpy arrays and scalars as lists and numbers)."""
-    return {name: _plain(dataclasses.asdict(part)) for name, part in extras.items()}
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    if hasattr(value, "tolist"):  # numpy arrays and scalars
-        return value.tolist()
-    return value

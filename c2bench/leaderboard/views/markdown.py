@@ -364,7 +364,7 @@ def _links(report: Report, paths: list[Path]) -> list[str]:
 def _table_section(report: Report, table: Table, images: list[Path], level: str) -> list[str]:
     paper_name = PAPER_ENV_NAMES.get(table.env_id)
     lines = [f"{level} {table.title}" + (f" (the paper's {paper_name})" if paper_name else ""), ""]
-    lines += [f"Budget: {describe_budget(table.runs)}.", ""]
+    lines += [f"Budget: {describe_budget(table.budget)}.", ""]
     if table.settings:
         settings = "; ".join(settings_lines(table))
         lines += [f"Settings that differ between methods: {settings}.", ""]
@@ -543,7 +543,7 @@ def _normalised_section(report: Report) -> list[str]:
 
     def title(slug: str) -> str:
         flag = "; ill-conditioned" if slug in view.ill_conditioned else ""
-        return f"{view.tables[slug]} (1 = {view.scale[slug][2]}{flag})"
+        return f"{view.tables[slug]} (1 = {view.scale[slug].best}{flag})"
 
     header = ["Method", *(title(s) for s in slugs)]
     header += ["robots", "IQM across robots [95% CI]"]

@@ -1,22 +1,20 @@
 """The report's words: the notes and every sentence (:func:`pair_verdict` is the one rule the
-headlines are worded by), shared by the Markdown and JSON views."""
+headlines are worded by), the Markdown view's (the JSON view writes none of them)."""
 
 from __future__ import annotations
 
 import json
 
-import numpy as np
-
 from c2bench.leaderboard.model import (
     SIGNIFICANT,
     AblationStats,
+    Budget,
     ClaimCheck,
     OrderingCheck,
     PairCheck,
     Table,
 )
 from c2bench.leaderboard.paper_table import PAPER_TABLE
-from c2bench.leaderboard.reading import RunRecord
 from c2bench.leaderboard.stats import format_p, smallest_exact_p
 
 STATISTICS_NOTE = (
@@ -96,9 +94,9 @@ TERMS_NOTE = (
 
 
 # ----------------------------------------------------------------------------- sentences
-def describe_budget(runs: list[RunRecord]) -> str:
-    """The budget of runs that share one (from ``config.json``), and what they used."""
-    c = runs[0].config
+def describe_budget(budget: Budget) -> str:
+    """A table's budget (:attr:`Table.budget`): what its runs were set to do, and what they used."""
+    c = budget.config
     text = (
         f"profile `{c.get('profile', '?')}`: {c.get('design_iterations', '?')} design "
         f"iterations ({c.get('n_initial_designs', '?')} initial designs x "
@@ -115,10 +113,8 @@ def describe_budget(runs: list[RunRecord]) -> str:
         text += f"; the later designs from a fixed sequence of {len(c['design_sequence'])}"
     if c.get("env_kwargs"):
         text += f"; env arguments {json.dumps(c['env_kwargs'], sort_keys=True)}"
-    done = [r for r in runs if r.complete and r.designs]
-    if done:
-        steps = np.mean([int(r.designs[-1]["env_steps"]) for r in done])
-        seconds = np.mean([sum(float(d.get("wall_time_s", 0.0)) for d in r.designs) for r in done])
+    if budget.env_steps is not None and budget.design_seconds is not None:
+        steps, seconds = budget.env_steps, budget.design_seconds
         took = f"{seconds / 60:.1f} min" if seconds < 3600 else f"{seconds / 3600:.2f} h"
         text += f"; per complete run {steps:,.0f} env steps and {took} of design iterations"
     return text
