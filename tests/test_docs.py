@@ -22,10 +22,19 @@ sys.path.insert(0, str(DOCS))
 sys.path.insert(0, str(DOCS / "_ext"))
 
 import c2docs  # noqa: E402
-from render_envs import DESIGNS, HEIGHT, WIDTH, image_path  # noqa: E402
+from render_envs import (  # noqa: E402
+    DESIGNS,
+    GROUNDS,
+    HEIGHT,
+    WIDTH,
+    ground_image_path,
+    image_path,
+)
+
+ALL_ENV_IDS = c2envs.ENV_IDS + c2envs.MIXED_ENV_IDS  # every env has its page
 
 
-@pytest.mark.parametrize("env_id", c2envs.ENV_IDS)
+@pytest.mark.parametrize("env_id", ALL_ENV_IDS)
 def test_every_registered_env_has_its_three_pictures(env_id):
     frames = []
     for design in DESIGNS:
@@ -39,7 +48,7 @@ def test_every_registered_env_has_its_three_pictures(env_id):
         assert np.abs(frames[a] - frames[b]).mean() > 0.5
 
 
-@pytest.mark.parametrize("env_id", c2envs.ENV_IDS)
+@pytest.mark.parametrize("env_id", ALL_ENV_IDS)
 def test_env_page_has_the_design_table_pictures_and_docstring(env_id):
     page = c2docs.env_page(env_id)
     env = gym.make(env_id)
@@ -71,6 +80,46 @@ def test_env_page_shows_what_each_parameter_scales_from_the_spec():
     assert density == pytest.approx(fixed)
     density, fixed = (float(x) for x in mass_rows["| high"].strip(" |").split(" | ")[1:])
     assert density > fixed
+
+
+def test_mixed_env_page_lists_each_choice_as_the_built_robot_applies_it():
+    page = c2docs.env_page("C2HalfCheetahMixed-v0")
+    assert (
+        "| 6 | `back_thigh_motor` | [0, 2] | categorical | 0 (light), 1 (stock), 2 (strong) | 1 |"
+        in page
+    )
+    assert "| 0 | `back_thigh` | [0.5, 1.5] | stepped | 0.5 to 1.5 in steps of 0.1 | 1 |" in page
+    stock = gym.make("HalfCheetah-v5").unwrapped.model
+    section = page[page.index("`back_thigh_motor` (index 6):") :]
+    rows = [line for line in section.splitlines() if line.startswith("| `")][:3]
+    # The stock gear (120) and thigh mass, times each catalogue choice's factors.
+    for row, (name, gear, mass) in zip(
+        rows, (("light", 0.6, 0.8), ("stock", 1.0, 1.0), ("strong", 1.5, 1.3)), strict=True
+    ):
+        assert row.startswith(f"| `{name}`")
+        cells = row.strip(" |").split(" | ")
+        assert float(cells[2]) == pytest.approx(gear * stock.actuator_gear[0, 0], rel=1e-3)
+        assert float(cells[3]) == pytest.approx(mass * stock.body_mass[2], rel=1e-3)
+    assert "The same at every choice: ctrlrange `bthigh` [-1, 1]." in section
+    quadruped = c2docs.env_page("C2QuadrupedMixed-v0")
+    assert "| `MG996R` | 2 | 1.08 | 7.5 |" in quadruped
+    assert "| `MG90S` (default) | 1 | 0.22 | 10.5 |" in quadruped
+    assert "## Catalogue" not in c2docs.env_page("C2HalfCheetah-v0")
+
+
+def test_every_ground_picture_exists_and_the_slope_is_turned():
+    for env_id, grounds in GROUNDS.items():
+        for ground in grounds:
+            image = Image.open(ground_image_path(env_id, ground))
+            assert image.size == (WIDTH, HEIGHT)
+    # The slope's picture turns the level frame: its horizon (grey sky above the floor) rises
+    # to the right, so the sky reaches lower on the left.
+    frame = np.asarray(
+        Image.open(ground_image_path("C2HalfCheetah-v0", "slope")).convert("L"), dtype=float
+    )
+    sky = np.abs(np.diff(frame, axis=0)) > 40  # the first sharp edge from the top: the horizon
+    first = np.where(sky.any(axis=0), np.argmax(sky, axis=0), HEIGHT)
+    assert first[: WIDTH // 4].mean() > first[-WIDTH // 4 :].mean() + 20
 
 
 def test_docstring_markdown_joins_wrapped_table_rows_and_converts_roles():
@@ -251,7 +300,7 @@ def test_fidelity_rules_named_on_the_page_are_registered():
         assert rule in BETA_RULES, rule
 
 
-@pytest.mark.parametrize("env_id", c2envs.ENV_IDS)
+@pytest.mark.parametrize("env_id", ALL_ENV_IDS)
 def test_env_page_snippets_run(env_id):
     """The ``python`` blocks of an env's page (from its class docstring) run. They name two
     designs ``m1`` and ``m2`` without defining them: here the default and the upper bound."""

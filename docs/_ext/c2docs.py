@@ -70,11 +70,51 @@ def markdown_docstring(doc: str) -> str:
     return _ROLE.sub(lambda m: f"{{py:{m.group(1)}}}`{m.group(2)}`", "\n".join(out)) + "\n"
 
 
+def _sections(doc: str) -> dict[str, str]:
+    """A cleaned docstring's Markdown sections, ``"## Title"`` -> its text, in order (``""``:
+    the text before the first; a fenced block's lines never start a section)."""
+    sections: dict[str, list[str]] = {"": []}
+    title, fenced = "", False
+    for line in doc.splitlines():
+        fenced ^= line.startswith("```")
+        if line.startswith("## ") and not fenced:
+            title = line
+            sections[title] = []
+        sections[title].append(line)
+    return {t: "\n".join(lines) for t, lines in sections.items() if t or any(lines)}
+
+
+def class_docstring(env_cls: type) -> str:
+    """An env class's docstring whose missing sections come from the nearest base class with
+    a sectioned docstring, in that class's order and marked as its: a variant (the mixed-space
+    envs of :mod:`c2envs.mixed`) documents only what it changes."""
+    doc = inspect.cleandoc(env_cls.__doc__ or "")
+    base = next(
+        (
+            b
+            for b in env_cls.__mro__[1:]
+            if b.__module__.startswith("c2envs.")
+            and len(_sections(inspect.cleandoc(b.__doc__ or ""))) > 1
+        ),
+        None,
+    )
+    if base is None:
+        return doc
+    own = _sections(doc)
+    note = f"*As in :class:`{base.__module__}.{base.__name__}`:*\n\n"
+    merged = {"": own[""]} if "" in own else {}
+    for title, text in _sections(inspect.cleandoc(base.__doc__ or "")).items():
+        if title:
+            merged[title] = own.get(title, text.replace("\n", f"\n{note}", 1))
+    merged.update({t: text for t, text in own.items() if t not in merged})
+    return "\n\n".join(text.strip("\n") for text in merged.values())
+
+
 def _describe_entry(entry: dict[str, Any]) -> str:
     parts = []
     for key, items in entry.items():
-        if key in ("bounds", "tie"):
-            continue
+        if key in ("bounds", "tie", "step", "choices", "default"):
+            continue  # the design table's bounds and values, the catalogue section's choices
         names = []
         for item in items:
             if isinstance(item, dict):
@@ -110,6 +150,80 @@ def _export(env_id: str, morph: Any, **kwargs: Any) -> dict[str, Any]:
         env.close()
 
 
+def _applied(unwrapped: Any) -> dict[str, str]:
+    """What the built robot's design sets, by name: each actuator's gear and control range
+    and each body's mass (MuJoCo), or the servos' torque and speed (the PyBullet quadruped);
+    and the total mass."""
+    model = getattr(unwrapped, "model", None)
+    if model is None:
+        dims = unwrapped.dimensions
+        return {
+            "servo torque (N m)": _number(dims.servo_torque),
+            "servo speed (rad/s)": _number(dims.servo_speed),
+            "body mass (kg)": _number(dims.body_mass),
+            "total mass (kg)": _number(dims.total_mass),
+        }
+    import mujoco
+
+    out = {}
+    for a in range(model.nu):
+        name = _code(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a))
+        low, high = model.actuator_ctrlrange[a]
+        out[f"gear {name}"] = _number(model.actuator_gear[a, 0])
+        out[f"ctrlrange {name}"] = f"[{_number(low)}, {_number(high)}]"
+    for b in range(1, model.nbody):
+        name = _code(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b))
+        out[f"mass {name} (kg)"] = _number(model.body_mass[b])
+    out["total mass (kg)"] = _number(model.body_mass.sum())
+    return out
+
+
+def catalogue_section(env_id: str) -> list[str]:
+    """The ``Catalogue`` section of a mixed-space env's page: for each categorical design
+    variable, what each of its choices sets on the built robot (the stock design otherwise),
+    measured from the env; empty for an env without categorical variables."""
+    import gymnasium as gym
+
+    env = gym.make(env_id)
+    unwrapped = env.unwrapped
+    variables = getattr(unwrapped.morph_space, "variables", ())
+    categorical = [(i, v) for i, v in enumerate(variables) if v.kind == "categorical"]
+    if not categorical:
+        env.close()
+        return []
+    lines = [
+        "",
+        "## Catalogue (generated)",
+        "",
+        "What each choice sets on the built robot, every other variable at its default "
+        "(measured from the env; only the numbers some choice changes, then what stays):",
+    ]
+    try:
+        for i, var in categorical:
+            applied = []
+            for index in range(len(var.choices)):
+                morph = unwrapped.default_morph.copy()
+                morph[i] = index
+                env.reset(seed=0, options={"morph": morph})
+                applied.append(_applied(unwrapped))
+            changed = [k for k in applied[0] if len({a[k] for a in applied}) > 1]
+            lines += ["", f"`{var.name}` (index {i}):", ""]
+            lines += ["| choice | index | " + " | ".join(changed) + " |"]
+            lines += ["|---|---|" + "---|" * len(changed)]
+            for index, (name, values) in enumerate(zip(var.choices, applied, strict=True)):
+                default = " (default)" if index == var.default else ""
+                cells = " | ".join(values[k] for k in changed)
+                lines.append(f"| {_code(name)}{default} | {index} | {cells} |")
+            driven = {k.split(" ", 1)[1] for k in changed if k.startswith("gear ")}
+            kept = [f"{k} {applied[0][k]}" for k in applied[0] if k.startswith("ctrlrange ")]
+            kept = [k for k in kept if k.split(" ")[1] in driven]
+            if kept:
+                lines += ["", "The same at every choice: " + ", ".join(kept) + "."]
+    finally:
+        env.close()
+    return lines
+
+
 def env_page(env_id: str) -> str:
     """The Markdown page of one registered env."""
     import gymnasium as gym
@@ -120,6 +234,7 @@ def env_page(env_id: str) -> str:
     env_cls = type(unwrapped)
     names = list(unwrapped.morph_names)
     low, high = unwrapped.morph_space.low, unwrapped.morph_space.high
+    variables = getattr(unwrapped.morph_space, "variables", None)  # a MixedBox's
     default = unwrapped.default_morph
     structure = dict(unwrapped.observation_structure)
     observation_space, action_space = env.observation_space, env.action_space
@@ -149,6 +264,9 @@ def env_page(env_id: str) -> str:
         "default": "the default (stock) design",
         "high": "every factor at its upper bound",
     }
+    if variables:
+        captions["low"] = "every variable at its lowest value (the first catalogue choice)"
+        captions["high"] = "every variable at its highest value (the last catalogue choice)"
     for label in DESIGNS:
         rel = Path("..", image_path(env_id, label).relative_to(DOCS)).as_posix()
         lines.append(f"![{env_id}, {captions[label]}]({rel})")
@@ -159,14 +277,17 @@ def env_page(env_id: str) -> str:
         "",
         "## Design space (generated)",
         "",
-        "| Num | Name | Bounds | Default | Stock size (m) | Scales (morph spec) |",
-        "|---|---|---|---|---|---|",
+        "| Num | Name | Bounds | "
+        + ("Kind | Allowed values | " if variables else "")
+        + "Default | Stock size (m) | Scales (morph spec) |",
+        "|---|---|---|" + ("---|---|" if variables else "") + "---|---|---|",
     ]
     for i, name in enumerate(names):
         size = _number(sizes[name]) if name in sizes else "-"
         what = scales.get(name, "see Design Parameters below")
+        kind = f"{variables[i].kind} | {variables[i].allowed_text()} | " if variables else ""
         lines.append(
-            f"| {i} | {_code(name)} | [{_number(low[i])}, {_number(high[i])}] | "
+            f"| {i} | {_code(name)} | [{_number(low[i])}, {_number(high[i])}] | {kind}"
             f"{_number(default[i])} | {size} | {what} |"
         )
     lines += ["", "Total mass (kg) of the pictured designs"]
@@ -182,6 +303,7 @@ def env_page(env_id: str) -> str:
         for label in DESIGNS:
             masses = [_number(exports[(label, m)]["total_mass_kg"]) for m in mass_models]
             lines.append(f"| {label} | " + " | ".join(masses) + " |")
+    lines += catalogue_section(env_id)
     lines += [
         "",
         "## Spaces (generated)",
@@ -214,7 +336,7 @@ def env_page(env_id: str) -> str:
         "---",
         "",
     ]
-    body = markdown_docstring(env_cls.__doc__ or "")
+    body = markdown_docstring(class_docstring(env_cls))
     return "\n".join(lines) + "\n" + body
 
 
@@ -377,11 +499,12 @@ def copy_results() -> list[str]:
 def generate(app: Any = None) -> None:
     import c2envs
 
-    for stale in set(ENV_PAGES.glob("*.md")) - {ENV_PAGES / f"{i}.md" for i in c2envs.ENV_IDS}:
+    env_ids = c2envs.ENV_IDS + c2envs.MIXED_ENV_IDS
+    for stale in set(ENV_PAGES.glob("*.md")) - {ENV_PAGES / f"{i}.md" for i in env_ids}:
         stale.unlink()
-    for env_id in c2envs.ENV_IDS:
+    for env_id in env_ids:
         write_if_changed(ENV_PAGES / f"{env_id}.md", env_page(env_id))
-    write_if_changed(GENERATED / "envs_table.md", envs_index(c2envs.ENV_IDS))
+    write_if_changed(GENERATED / "envs_table.md", envs_index(env_ids))
     write_if_changed(GENERATED / "config.md", config_table())
     write_if_changed(GENERATED / "methods.md", methods_table())
     write_if_changed(GENERATED / "rundir.md", rundir_table(app))
