@@ -3,10 +3,14 @@
 One Minari episode per training episode of the run, every design's included: observations end
 with the design, as in the env; actions are in the env's units (the loop stores SB3's scaled
 [-1, 1] actions); each episode's ``infos`` carry its ``iteration``, ``episode`` and ``morph``
-(the design, in ``morph_names`` order) and the dataset's description names the run, so
-per-design subsets are a filter away. The dataset's env spec holds the run's best design as
-the env argument ``morph``: ``dataset.recover_environment()`` (and ``eval_env=True``) builds
-that design, ``dataset.recover_environment(morph=episode.infos["morph"][0])`` an episode's.
+(the design, in ``morph_names`` order) and the dataset's description names the run (and, for a
+mixed design space, each categorical variable's catalogue: its value is a choice index), so
+per-design subsets are a filter away. The observations' design entries are the recorded
+design itself, as the env observed it (the replay buffer keeps float32, which would put a
+stepped 0.6 off its grid at 0.60000002); the other entries are the buffer's. The dataset's
+env spec holds the run's best design as the env argument ``morph``:
+``dataset.recover_environment()`` (and ``eval_env=True``) builds that design,
+``dataset.recover_environment(morph=episode.infos["morph"][0])`` an episode's.
 Minari is an optional dependency: ``pip install "c2-codesign[minari]"``.
 """
 
@@ -75,12 +79,14 @@ def export_dataset(run_dir: Path | str, out: Path | str, dataset_id: str | None 
     # design as its constructor argument: a design the dataset holds, not the stock one.
     env = make_env(dataclasses.replace(config, env_kwargs={**config.env_kwargs, "morph": best}))
     low, high = env.action_space.low, env.action_space.high
+    width = len(env.unwrapped.morph_names)  # the design: the observation's last entries
     episodes = []
     for k, (name, chunk) in enumerate(_named_chunks(rundir)):
         if len(chunk.get("observations", ())) == 0:
             continue
         n = len(chunk["observations"])
         observations = np.concatenate([chunk["observations"], chunk["next_observations"][-1:]])
+        observations = observations.astype(np.float64)
         terminal = chunk["dones"].astype(bool) & ~chunk["timeouts"].astype(bool)
         iteration, episode = rundir.chunk_key(name)
         if iteration not in designs:
@@ -88,10 +94,12 @@ def export_dataset(run_dir: Path | str, out: Path | str, dataset_id: str | None 
                 f"{rundir.root}: the checkpoint covers episodes of design iteration {iteration}, "
                 f"which {rundir.designs.name} does not record"
             )
+        design = np.asarray(designs[iteration], np.float64)
+        observations[:, -width:] = design
         episodes.append(
             EpisodeBuffer(
                 id=k,
-                observations=observations.astype(np.float64),
+                observations=observations,
                 actions=(low + (chunk["actions"] + 1.0) * 0.5 * (high - low)).astype(np.float32),
                 rewards=chunk["rewards"].astype(np.float64),
                 terminations=terminal,
@@ -99,7 +107,7 @@ def export_dataset(run_dir: Path | str, out: Path | str, dataset_id: str | None 
                 infos={
                     "iteration": np.full(n + 1, iteration),
                     "episode": np.full(n + 1, episode),
-                    "morph": np.tile(np.asarray(designs[iteration], np.float64), (n + 1, 1)),
+                    "morph": np.tile(design, (n + 1, 1)),
                 },
             )
         )
@@ -117,10 +125,20 @@ def export_dataset(run_dir: Path | str, out: Path | str, dataset_id: str | None 
                 "design; the design is the observation's last entries (and infos['morph']), "
                 "infos['iteration'] names the design iteration, and the env spec holds the "
                 "best design (recover_environment(morph=...) makes another)."
+                + _catalogue_text(env.unwrapped)
             ),
         )
     env.close()
     return dataset
+
+
+def _catalogue_text(unwrapped: Any) -> str:
+    """The description's sentence on the categorical design variables (empty without)."""
+    variables = getattr(unwrapped.morph_space, "variables", ())
+    named = [f"{v.name}: {v.allowed_text()}" for v in variables if v.kind == "categorical"]
+    if not named:
+        return ""
+    return " Categorical design variables hold a choice index: " + "; ".join(named) + "."
 
 
 def _designs(rundir: RunDirectory) -> tuple[dict[int, list[float]], Any]:

@@ -368,3 +368,46 @@ def test_a_co_design_run_records_valid_designs_that_replay(method: str, tmp_path
     assert c2_main(["eval", str(out), "--design", "3"]) == 0
     replay = capsys.readouterr().out
     assert f"return {rows[3]['eval_return']:.4f}" in replay
+
+
+def test_the_minari_export_records_each_mixed_design_exactly(tmp_path, capsys, monkeypatch):
+    """The dataset of a mixed-space run: every episode's design, stepped lengths and motor
+    indices, exactly as recorded (on the grid, also in the observations), the catalogue in
+    the description, and recover_environment builds an episode's motors."""
+    import json
+
+    minari = pytest.importorskip("minari")
+    pytest.importorskip("h5py")
+    from c2bench.cli import main as c2_main
+
+    out = tmp_path / "run"
+    argv = ["run", "--env", "C2HalfCheetahMixed-v0", "--method", "c2_rounded", "--profile"]
+    argv += ["smoke", "--seed", "0", "--out", str(out), "--no-progress"]
+    for key, value in {**TINY, "design_iterations": 3, "probe_designs": 0}.items():
+        argv += ["--override", f"{key}={json.dumps(value)}"]
+    assert c2_main(argv) == 0
+    assert c2_main(["export-dataset", str(out), str(tmp_path / "datasets")]) == 0
+    capsys.readouterr()
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(tmp_path / "datasets"))
+    dataset = minari.load_dataset("c2/C2HalfCheetahMixed-c2_rounded-seed0-v0")
+    description = dataset.storage.metadata["description"]
+    assert "back_thigh_motor: 0 (light), 1 (stock), 2 (strong)" in description
+    u = make("C2HalfCheetahMixed-v0").unwrapped
+    rows = [json.loads(line) for line in (out / "designs.jsonl").read_text().splitlines()]
+    designs = {r["iteration"]: [r["morph"][n] for n in u.morph_names] for r in rows}
+    assert any(d[6:] != [1.0] * 6 for d in designs.values())  # a catalogue choice is searched
+    episodes = list(dataset.iterate_episodes())
+    assert {int(e.infos["iteration"][0]) for e in episodes} == set(designs)
+    for episode in episodes:
+        design = designs[int(episode.infos["iteration"][0])]
+        assert (episode.infos["morph"] == design).all()
+        assert (episode.observations[:, -12:] == design).all()  # exact: on the grid
+        assert u.morph_space.contains(episode.observations[0, -12:])
+    last = episodes[-1]
+    env = dataset.recover_environment(morph=last.infos["morph"][0])
+    env.reset(seed=0)
+    gear = env.unwrapped.model.actuator_gear[:, 0]
+    stock = [120.0, 90.0, 60.0, 120.0, 60.0, 30.0]
+    motors = [MOTORS[int(i)]["gear"] for i in last.infos["morph"][0][6:]]
+    assert gear == pytest.approx([g * m for g, m in zip(stock, motors, strict=True)])
+    env.close()
