@@ -352,3 +352,62 @@ def test_retrain_on_another_ground_writes_beside_the_own_files(two_grounds, tmp_
     assert refs.name == f"retrain_references_{CHEETAH}_on_terrain-rough.json" and refs.is_file()
     assert not reference_file(root, CHEETAH).exists()
     assert all(t.retrain is None for t in build_report(root).tables)  # not mixed into the report
+
+
+def test_the_report_cross_evaluates_each_grounds_designs_on_both_grounds(two_grounds, tmp_path):
+    """Own ground, all on rough, all on flat: the report's table per robot holds each run's
+    chosen design on each ground and the references on each, as the retrain files say."""
+    from c2bench.leaderboard.report import write_report
+
+    root = tmp_path / "sweep"
+    shutil.copytree(two_grounds, root)
+    argv = ["bench", "retrain", str(root), "--random-designs", "1", *_flags(TINY_RETRAIN)]
+    assert c2_main(argv) == 0  # each on its own ground (retrain.json)
+    for ground in ("terrain=rough", "terrain=flat"):
+        assert c2_main([*argv, "--env-kwargs", ground]) == 0
+    report = build_report(root)
+    (part,) = report.cross_ground
+    assert (part.env_id, part.task, part.grounds) == (CHEETAH, "", ["flat", "terrain=rough"])
+    flat_row, rough_row = "c2, designed on flat", "c2, designed on terrain=rough"
+    assert part.designed_on == {flat_row: "flat", rough_row: "terrain=rough"}
+
+    def entry(run: str, ground: dict | None) -> float:
+        (e,) = json.loads(retrain_file(root / run, ground).read_text())["entries"]
+        return e["eval_return"]
+
+    # Each run's own ground from retrain.json, the other from retrain_on_*.json (seed 0 flat,
+    # seed 1 rough): terrain=flat is the flat ground, whatever the arguments say it with.
+    assert part.returns[flat_row] == {
+        "flat": {0: entry("flat", None)},
+        "terrain=rough": {0: entry("flat", {"terrain": "rough"})},
+    }
+    assert part.returns[rough_row] == {
+        "flat": {1: entry("rough", {"terrain": "flat"})},
+        "terrain=rough": {1: entry("rough", None)},
+    }
+    # The flat references come from retrain_references_ENV.json (env_kwargs {}) and from
+    # ..._on_terrain-flat.json ({"terrain": "flat"}): one ground, counted once.
+    refs = json.loads(reference_file(root, CHEETAH).read_text())["entries"]
+    flat_default = [e for e in refs if e["design"] == "default" and not e["schedule"]["env_kwargs"]]
+    assert part.default["flat"] == [flat_default[0]["eval_return"]]
+    assert len(part.default["terrain=rough"]) == 1 and len(part.random["flat"]) == 1
+    # On each ground, the designs made for it against those made for the other.
+    own = {(g, a, b): p.point for g, a, b, p in part.own_vs_other}
+    mine, theirs = entry("flat", None), entry("rough", {"terrain": "flat"})
+    assert own[("flat", flat_row, rough_row)] == (mine > theirs) + 0.5 * (mine == theirs)
+    assert set(own) == {("flat", flat_row, rough_row), ("terrain=rough", rough_row, flat_row)}
+    write_report(root, plots=False)
+    text = (root / "LEADERBOARD.md").read_text()
+    assert f"## Designs for terrain: {CHEETAH}, retrained on each ground" in text
+    assert "| Designs | on flat | on terrain=rough |" in text
+    assert f"| {flat_row} | {entry('flat', None):.1f} (1) |" in text
+    saved = json.loads((root / "results.json").read_text())["cross_ground"]
+    assert saved[0]["grounds"] == ["flat", "terrain=rough"]
+
+
+def test_no_cross_ground_table_without_another_grounds_retrain(two_grounds, tmp_path):
+    root = tmp_path / "sweep"
+    shutil.copytree(two_grounds, root)
+    argv = ["bench", "retrain", str(root), "--random-designs", "0", *_flags(TINY_RETRAIN)]
+    assert c2_main(argv) == 0  # own ground only: each run's chosen design on one ground
+    assert build_report(root).cross_ground == []

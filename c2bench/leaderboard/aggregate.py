@@ -85,6 +85,7 @@ from c2bench.leaderboard.analyses.common import (
     arm_of,
     pair_check,
 )
+from c2bench.leaderboard.analyses.cross_ground import cross_ground
 from c2bench.leaderboard.analyses.normalised import normalised_scores
 from c2bench.leaderboard.analyses.paper import ordering_checks, paper_means, paper_pairs
 from c2bench.leaderboard.analyses.probe import (
@@ -301,9 +302,10 @@ def build_report(root: Path, complete_only: bool = False) -> Report:
     problems += probe_problems
     try:
         retrains = read_retrains(root, runs)
+        grounds = cross_ground(root, runs)
     except (OSError, ValueError, KeyError) as err:  # a damaged retrain file: said, not fatal
         problems.append(Problem("malformed", root, f"retrain results unreadable: {err}"))
-        retrains = None
+        retrains, grounds = None, []
     groups = {g.name: g for g in experiment.groups} if experiment else {}
     # (group, env) -> task (env arguments) -> budget -> runs: a task's budgets never pool.
     table_keys: dict[tuple[str, str], dict[str, dict[str, list[RunRecord]]]] = defaultdict(dict)
@@ -368,4 +370,5 @@ def build_report(root: Path, complete_only: bool = False) -> Report:
         missing=missing,
         groups={g.name: g.description for g in groups.values() if g.name},
         normalised=normalised_scores(tables),
+        cross_ground=grounds,
     )

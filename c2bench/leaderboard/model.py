@@ -22,7 +22,8 @@ field of :class:`Table`   dataclass                     filled by
 ``extras``                each analysis's own           :mod:`~.analyses.registry`
 ========================  ============================  ==========================================
 
-:attr:`Report.normalised` (:class:`NormalisedScores`) is :mod:`~.analyses.normalised`'s.
+:attr:`Report.normalised` (:class:`NormalisedScores`) is :mod:`~.analyses.normalised`'s,
+:attr:`Report.cross_ground` (:class:`CrossGround`) :mod:`~.analyses.cross_ground`'s.
 """
 
 from __future__ import annotations
@@ -322,6 +323,26 @@ class RetrainStats:
 
 
 @dataclass
+class CrossGround:
+    """Designs for terrain (:mod:`~.analyses.cross_ground`): one robot's runs (one env id and
+    the same env arguments besides the ground), each run's chosen design retrained from
+    scratch on its own ground and on the others (``c2 bench retrain --env-kwargs``), beside the
+    references retrained on each ground on the same schedule."""
+
+    env_id: str
+    task: str  # the env arguments other than the ground's, as people read them ("" for none)
+    grounds: list[str]  # the grounds retrained on ("flat", "terrain=rough, terrain_height=0.1")
+    designed_on: dict[str, str]  # row ("GROUP/METHOD, designed on G") -> its runs' ground G
+    methods: dict[str, str]  # row -> its method
+    returns: dict[str, dict[str, dict[int, float]]]  # row -> ground -> seed -> retrained return
+    default: dict[str, list[float]]  # ground -> the default design's, one per training seed
+    random: dict[str, list[float]]  # ground -> each random design's mean over training seeds
+    schedule: dict[str, Any] | None  # the schedule besides the ground (None: entries differ)
+    # (ground, row designed on it, row of the same method designed on another, P(own > other))
+    own_vs_other: list[tuple[str, str, str, Interval | None]] = field(default_factory=list)
+
+
+@dataclass
 class ReturnTerms:
     """What the later designs' evaluation returns of one method are made of (from the
     ``eval_reward_terms`` of ``designs.jsonl``): per seed, the mean per evaluation episode of
@@ -404,6 +425,7 @@ class Report:
     missing: list[str]  # labels of planned runs with no usable run directory
     groups: dict[str, str] = field(default_factory=dict)  # group -> description
     normalised: NormalisedScores | None = None
+    cross_ground: list[CrossGround] = field(default_factory=list)  # one per robot retrained
 
 
 def relative(report: Report, path: Path) -> str:

@@ -355,6 +355,26 @@ def read_retrains(
     return per_run, refs
 
 
+def read_ground_retrains(
+    root: Path, runs: list[RunRecord]
+) -> tuple[dict[Path, list[dict[str, Any]]], dict[str, list[dict[str, Any]]]]:
+    """Every retrain entry under ``root``, own ground and other grounds together (``RUN/
+    retrain.json`` and ``RUN/retrain_on_*.json``; ``retrain_references_ENV.json`` and
+    ``retrain_references_ENV_on_*.json``): ``(run directory -> its entries, env id -> its
+    reference entries)``. Each entry's ``schedule["env_kwargs"]`` names the ground it ran on."""
+    per_run: dict[Path, list[dict[str, Any]]] = {}
+    for run in runs:
+        own = retrain_file(run.run_dir)
+        for path in [own, *sorted(run.run_dir.glob(f"{own.stem}_on_*.json"))]:
+            if path.is_file():
+                per_run.setdefault(run.run_dir, []).extend(_read(path))
+    refs: dict[str, list[dict[str, Any]]] = {}
+    for path in sorted(Path(root).glob(f"{REFERENCE_PREFIX}*.json")):
+        env_name = path.stem.removeprefix(REFERENCE_PREFIX).split("_on_", 1)[0]
+        refs.setdefault(env_name, []).extend(_read(path))
+    return per_run, refs
+
+
 # ----------------------------------------------------------------------------- command line
 def add_retrain_parser(sub: Any) -> None:
     """Add ``bench retrain`` to ``c2 bench``'s subparsers."""

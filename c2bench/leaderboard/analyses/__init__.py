@@ -15,6 +15,8 @@ module                            fills
 :mod:`.retrain`                   ``retrain``
 :mod:`.return_terms`              ``return_terms``
 :mod:`.normalised`                :attr:`Report.normalised` (across tables)
+:mod:`.cross_ground`              :attr:`Report.cross_ground` (across tables: each robot's
+                                  designs retrained on each ground)
 :mod:`.common`                    what several share: control arms' names, the pair check
 ================================  ================================================================
 

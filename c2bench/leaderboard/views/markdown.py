@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from c2bench.leaderboard.analyses.common import arm_of
+from c2bench.leaderboard.analyses.cross_ground import markdown as cross_ground_markdown
 from c2bench.leaderboard.analyses.registry import markdown_sections
 from c2bench.leaderboard.model import SIGNIFICANT, Cell, MethodStats, Report, Table, cell, relative
 from c2bench.leaderboard.paper_table import (
@@ -457,6 +458,8 @@ def render_markdown(report: Report, images: dict[str, list[Path]] | None = None)
         lines += _table_section(report, table, images.get(table.slug, []), level)
     if report.normalised is not None:
         lines += _normalised_section(report)
+    for part in report.cross_ground:  # designs for terrain: each robot retrained on its grounds
+        lines += cross_ground_markdown(part)
     lines += ["## Runs", ""]
     rows = [
         [

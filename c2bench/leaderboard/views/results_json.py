@@ -184,6 +184,7 @@ def report_to_dict(report: Report) -> dict[str, Any]:
             for r in report.runs
         ],
         "missing_runs": report.missing,
+        "cross_ground": [dataclasses.asdict(part) for part in report.cross_ground],
         "normalised": None
         if report.normalised is None
         else {
