@@ -235,7 +235,8 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
     default, which is the paper's state; their effect on TD3 is in the findings):
 
     - ``normalize_joint_velocities=True`` divides ``joint_vel`` and ``joint_vel_history`` by
-      ``servo_speed``, which bounds them, so they lie in about [-1, 1] (unscaled they are square
+      the servo speed of the body built (``servo_speed``, or the chosen servo's where a design
+      chooses it, e.g. ``C2QuadrupedMixed-v0``), which bounds them, so they lie in about [-1, 1] (unscaled they are square
       waves of +-10.5 rad/s that dominate a new network's first layer).
     - ``exclude_current_positions_from_observation=True`` leaves out the body's world x and y
       (44 numbers; ``observation_structure`` starts with ``body_z``), as Gymnasium's MuJoCo
@@ -446,7 +447,7 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
         )
         self.normalize_joint_velocities = bool(normalize_joint_velocities)
         self.include_cpg_state_in_observation = bool(include_cpg_state_in_observation)
-        self._servo_speed = float(servo_speed)
+        self._servo_speed = float(servo_speed)  # the built body's (a design may choose its servo)
         # "level" tilts the legs by at most what leaves the CPG's swing inside the joint range.
         self._max_level_pitch = max(0.0, joint_range - abs(cpg_offset) - abs(cpg_amplitude))
         self._cpg = CPG(
@@ -636,6 +637,7 @@ class C2QuadrupedEnv(MorphologyMixin, gym.Env, utils.EzPickle):
             "positionGain": self._servo_kp,
             "velocityGain": 1.0,
         }
+        self._servo_speed = dims.servo_speed
 
     def _read_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Body pose, body velocity, joint positions and joint velocities."""

@@ -208,6 +208,27 @@ def test_the_quadruped_servo_sets_torque_speed_and_mass() -> None:
     env.close()
 
 
+def test_normalised_joint_velocities_follow_the_chosen_servo() -> None:
+    """``normalize_joint_velocities`` divides by the speed of the servo built, not the
+    constructor's: the same joint state reads ``raw / 7.5`` with the MG996R."""
+    from c2envs.quadruped import _VELOCITY_SLICES
+
+    plain = make("C2QuadrupedMixed-v0")
+    scaled = make("C2QuadrupedMixed-v0", normalize_joint_velocities=True)
+    for servo in (1, 2):
+        raw, _ = plain.reset(seed=3, options={"morph": {"servo": servo}})
+        obs, _ = scaled.reset(seed=3, options={"morph": {"servo": servo}})
+        for _ in range(5):
+            action = np.full(plain.action_space.shape, 0.5, dtype=np.float32)
+            raw = plain.step(action)[0]
+            obs = scaled.step(action)[0]
+        for velocities in _VELOCITY_SLICES:
+            assert np.abs(raw[velocities]).max() > 0.1
+            np.testing.assert_allclose(obs[velocities], raw[velocities] / SERVOS[servo]["speed"])
+    plain.close()
+    scaled.close()
+
+
 def test_pickling_keeps_a_mixed_design() -> None:
     env = make("C2HalfCheetahMixed-v0")
     m = env.unwrapped.morph_space.sample()
