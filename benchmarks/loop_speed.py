@@ -40,7 +40,12 @@ Prints five tables, all on one torch thread, in one process:
    D_ind batch mixed 90/10 with it, the NumPy gather the buffers did before issue 45 (five
    ``torch.as_tensor`` columns per sample, the terminal mask computed per batch) against the
    device-resident gather (indices to the device, ``index_select`` of precomputed columns),
-   both on the CPU; rounds alternate, the ratio is the median of the per-round ratios.
+   both on the CPU; rounds alternate, the ratio is the median of the per-round ratios. Then the
+   sampling of a ``train()`` call pair (``--updates`` steps of the population on D_pop, then
+   of the individual on the mixed D_ind), step by step with ``sample()`` (indices copied to
+   the device per sample, as before the block sampling) against
+   :func:`c2algos.batches.step_batches` (a call's indices drawn first, in the same order, and
+   copied to the device once), the same rows; alternating rounds likewise.
 9. stacked updates (``--parts stacked``): ``--updates`` shared gradient steps of the
    population (TD3BC on D_pop) and the individual (AdaptiveBCTD3), ``--net``, batch 256, as
    ``c2algos.stacked.stacked_train`` against the two ``train()`` calls one after the other (the
@@ -584,6 +589,7 @@ def numpy_samples(buffer: GrowingReplayBuffer, batch_inds: np.ndarray) -> tuple[
 
 
 def sampling_table(args: argparse.Namespace) -> list[dict]:
+    from c2algos.batches import step_batches
     from c2algos.codesign.buffers import MixedSampler
 
     env = gym.make("C2HalfCheetah-v0")
@@ -617,14 +623,45 @@ def sampling_table(args: argparse.Namespace) -> list[dict]:
     for round_idx in range(args.rounds):
         for lean in (False, True) if round_idx % 2 else (True, False):
             times[lean].append(timed(lean))
-    env.close()
     ratio = statistics.median(b / a for a, b in zip(times[True], times[False], strict=True))
     before, after = statistics.median(times[False]), statistics.median(times[True])
     print("\n8. replay sampling per gradient-step pair (D_pop 256 + D_ind 230/26), microseconds")
     print(f"   NumPy gather (before) {before:8.1f}, device gather (after) {after:8.1f}")
     print(f"   before / after: {ratio:.2f}x")
-    return [row("replay sampling us per step pair, device gather vs NumPy gather (CPU)",
+    rows = [row("replay sampling us per step pair, device gather vs NumPy gather (CPU)",
                 after, before, ratio)]  # fmt: skip
+
+    kwargs = {"buffer_size": 1, "policy_kwargs": {"net_arch": [8]}, "device": "cpu"}
+    population = TD3BC.from_spaces(env.observation_space, env.action_space, **kwargs)
+    individual = AdaptiveBCTD3.from_spaces(env.observation_space, env.action_space, **kwargs)
+    population.replay_buffer, individual.replay_buffer = d_pop, mixed
+    env.close()
+    steps = args.updates
+
+    def timed_calls(blockwise: bool) -> float:
+        np.random.seed(0)
+        start = time.perf_counter()
+        for model in (population, individual):
+            if blockwise:
+                for (batch,) in step_batches([model], steps, 256):
+                    del batch
+            else:
+                for _ in range(steps):
+                    batch = model.replay_buffer.sample(256)
+        return (time.perf_counter() - start) / steps * 1e6
+
+    calls: dict[bool, list[float]] = {False: [], True: []}
+    for round_idx in range(args.rounds):
+        for blockwise in (False, True) if round_idx % 2 else (True, False):
+            calls[blockwise].append(timed_calls(blockwise))
+    ratio = statistics.median(b / a for a, b in zip(calls[True], calls[False], strict=True))
+    before, after = statistics.median(calls[False]), statistics.median(calls[True])
+    print(f"   a train() call pair ({steps} + {steps} steps), us per step pair:")
+    print(f"   sample() per step (before) {before:8.1f}, step_batches (after) {after:8.1f}")
+    print(f"   before / after: {ratio:.2f}x")
+    rows.append(row("replay sampling us per step pair in train(), block vs per step (CPU)",
+                    after, before, ratio))  # fmt: skip
+    return rows
 
 
 def stacked_table(args: argparse.Namespace) -> list[dict]:

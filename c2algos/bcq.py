@@ -32,6 +32,7 @@ from torch.nn import functional as F
 
 import c2algos._sb3 as _sb3
 from c2algos._sb3 import saves_torch_state
+from c2algos.batches import step_batches
 from c2algos.bcq_policies import VAE, BCQPolicy, MlpPolicy, PerturbationActor
 from c2algos.offline import OfflineMixin
 from c2algos.precision import PrecisionMixin, mean_of
@@ -199,9 +200,8 @@ class BCQ(PrecisionMixin, OfflineMixin, _sb3.AlgorithmHooks, OffPolicyAlgorithm)
         n = self.n_action_samples
 
         vae_losses, critic_losses, actor_losses = [], [], []
-        for _ in range(gradient_steps):
+        for (data,) in step_batches([self], gradient_steps, batch_size):
             self.n_updates += 1
-            data = self.replay_buffer.sample(batch_size, env=_sb3.vec_normalize_env(self))  # type: ignore[union-attr]
             discounts = data.discounts if data.discounts is not None else self.gamma
             obs, actions = data.observations, data.actions
             features = self.policy.features(obs)

@@ -22,6 +22,7 @@ from torch import nn
 from torch.nn import functional as F
 
 import c2algos._sb3 as _sb3
+from c2algos.batches import step_batches
 from c2algos.offline import OfflineMixin
 from c2algos.precision import PrecisionMixin, mean_of
 
@@ -81,8 +82,7 @@ class SAC(PrecisionMixin, OfflineMixin, _sb3.AlgorithmHooks, SB3SAC):
         _sb3.update_learning_rate(self, optimizers)
 
         ent_coef_losses, ent_coefs, actor_losses, critic_losses = [], [], [], []
-        for gradient_step in range(gradient_steps):
-            data = self.replay_buffer.sample(batch_size, env=_sb3.vec_normalize_env(self))  # type: ignore[union-attr]
+        for gradient_step, (data,) in enumerate(step_batches([self], gradient_steps, batch_size)):
             discounts = data.discounts if data.discounts is not None else self.gamma
             if self.use_sde:
                 self.actor.reset_noise()

@@ -19,6 +19,7 @@ from torch import nn
 from torch.nn import functional as F
 
 import c2algos._sb3 as _sb3
+from c2algos.batches import step_batches
 from c2algos.precision import LinearReLU, mean_of
 from c2algos.td3 import TD3, ActorLoss
 from c2algos.td3bc import BCRegularisedTD3, td3bc_actor_loss
@@ -125,12 +126,9 @@ def stacked_train(models: list[TD3], gradient_steps: int, batch_size: int) -> No
     actor_targets = [m.actor_target.mu for m in models]
     critic_losses: list[list[th.Tensor]] = [[] for _ in models]
     actor_losses: list[list[ActorLoss]] = [[] for _ in models]
-    for _ in range(gradient_steps):
+    for batches in step_batches(models, gradient_steps, batch_size):
         for model in models:
             model.n_updates += 1
-        batches = [
-            m.replay_buffer.sample(batch_size, env=_sb3.vec_normalize_env(m)) for m in models
-        ]
         obs, actions, next_obs, dones, rewards = (
             th.stack([getattr(b, name) for b in batches])
             for name in ("observations", "actions", "next_observations", "dones", "rewards")

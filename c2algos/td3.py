@@ -37,6 +37,7 @@ from torch import nn
 from torch.nn import functional as F
 
 import c2algos._sb3 as _sb3
+from c2algos.batches import step_batches
 from c2algos.offline import OfflineMixin
 from c2algos.precision import PrecisionMixin, mean_of
 from c2algos.squash import ACTOR_SQUASHES, InwardTanh
@@ -220,9 +221,8 @@ class TD3(PrecisionMixin, OfflineMixin, _sb3.AlgorithmHooks, SB3TD3):
 
         critic_losses: list[th.Tensor] = []
         actor_losses: list[ActorLoss] = []
-        for _ in range(gradient_steps):
+        for (data,) in step_batches([self], gradient_steps, batch_size):
             self.n_updates += 1
-            data = self.replay_buffer.sample(batch_size, env=_sb3.vec_normalize_env(self))  # type: ignore[union-attr]
             discounts = data.discounts if data.discounts is not None else self.gamma
 
             # Critic: clipped double-Q target with target policy smoothing; target in fp32.

@@ -9,6 +9,8 @@ from stable_baselines3 import TD3
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.logger import configure
 
+from c2algos import TD3BC, AdaptiveBCTD3
+from c2algos.batches import BlockSampler, step_batches
 from c2algos.codesign.buffers import GrowingReplayBuffer, MixedSampler, StateBuffer
 
 OBS = spaces.Box(-np.inf, np.inf, (5,), np.float64)
@@ -186,3 +188,89 @@ def test_state_buffer_sample_tensor_is_sample_on_the_device():
     assert isinstance(tensor, th.Tensor) and tensor.dtype == th.float32
     np.testing.assert_array_equal(tensor.numpy(), array)
     assert d_init.sample(10, np.random.default_rng(0)).shape == (5, 3)  # all of them
+
+
+def _rows(buffer, index):
+    """The batch of rows ``index`` as SB3's NumPy path gathers it (the reference)."""
+    return (
+        buffer.observations[index, 0],
+        buffer.actions[index, 0],
+        buffer.next_observations[index, 0],
+        buffer.dones[index] * (1.0 - buffer.timeouts[index]),
+        buffer.rewards[index],
+    )
+
+
+def _learners(d_pop, d_ind, mix=0.1):
+    """The co-design pair: the population on D_pop, the individual on D_ind mixed with D_pop."""
+    kwargs = {"policy_kwargs": {"net_arch": [8]}, "buffer_size": 1, "device": "cpu"}
+    population = TD3BC.from_spaces(OBS, ACT, **kwargs)
+    individual = AdaptiveBCTD3.from_spaces(OBS, ACT, **kwargs)
+    population.replay_buffer = d_pop
+    individual.replay_buffer = MixedSampler(d_ind, d_pop, mix)
+    for model in (population, individual):
+        model.set_logger(configure(None, []))
+    return population, individual
+
+
+@pytest.mark.parametrize("buffer_class", [GrowingReplayBuffer, _CopyingBuffer])
+def test_a_block_of_batches_is_the_step_by_step_batches_in_the_same_draw_order(buffer_class):
+    # The stacked path's pair: every step draws the population's D_pop rows, then the
+    # individual's D_ind share, then its D_pop share; the bounds differ (50 vs 23 rows), so
+    # drawing in another order (buffer-major, all primaries first, ...) gives other rows.
+    d_pop = _filled(buffer_class)
+    d_ind = buffer_class(100, OBS, ACT, "cpu")
+    obs, nxt, act, rew, done, timeout = block(23, start=500)
+    d_ind.extend(obs, nxt, act + 0.5, rew, done, timeout)
+    models = _learners(d_pop, d_ind)
+    assert all(isinstance(m.replay_buffer, BlockSampler) for m in models)
+    np.random.seed(11)
+    blocks = list(step_batches(models, 6, 40))
+    after = np.random.get_state()[1].copy()
+    np.random.seed(11)
+    assert len(blocks) == 6
+    for pop_batch, ind_batch in blocks:
+        expected_pop = _rows(d_pop, np.random.randint(0, 50, size=40))
+        ind_rows = _rows(d_ind, np.random.randint(0, 23, size=36))
+        pop_rows = _rows(d_pop, np.random.randint(0, 50, size=4))
+        expected_ind = [np.concatenate([a, b]) for a, b in zip(ind_rows, pop_rows, strict=True)]
+        for batch, expected in ((pop_batch, expected_pop), (ind_batch, expected_ind)):
+            for tensor, array in zip(batch[:5], expected, strict=True):
+                assert tensor.numpy().tobytes() == array.astype(np.float32).tobytes()
+    np.testing.assert_array_equal(np.random.get_state()[1], after)  # nothing more drawn
+    # The block path is the per-step sample() (what SB3's own train() calls), draw for draw.
+    np.random.seed(11)
+    for pop_batch, ind_batch in blocks:
+        for batch, model in ((pop_batch, models[0]), (ind_batch, models[1])):
+            for x, y in zip(batch, model.replay_buffer.sample(40), strict=True):
+                assert (x is None and y is None) or th.equal(x, y)
+
+
+class _RecordingBuffer(_CopyingBuffer):
+    """A device-copy buffer that keeps the index tensors its batches are gathered from."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.indices = []
+
+    def gather(self, index):
+        self.indices.append(index)
+        return super().gather(index)
+
+
+def test_a_train_call_copies_its_indices_to_the_device_once_and_gathers_each_step_there():
+    d_pop, d_ind = _filled(_RecordingBuffer), _filled(_RecordingBuffer)
+    population, individual = _learners(d_pop, d_ind, mix=0.25)
+    population.train(gradient_steps=5, batch_size=16)
+    assert len(d_pop.indices) == 5 and population.n_updates == 5
+    d_pop.indices.clear()
+    individual.train(gradient_steps=4, batch_size=16)
+    assert len(d_ind.indices) == len(d_pop.indices) == 4  # a mixed step gathers from both
+    for buffer, rows in ((d_ind, 12), (d_pop, 4)):
+        for index in buffer.indices:
+            assert index.device == buffer.device and index.dtype == th.int64
+            assert index.shape == (rows,)
+    # All of the call's index slices are views of one tensor: one host-to-device copy per
+    # train() call, none per gradient step.
+    storages = {i.untyped_storage().data_ptr() for i in d_ind.indices + d_pop.indices}
+    assert len(storages) == 1

@@ -3,8 +3,9 @@
 Skipped on a machine without CUDA (the reason is printed with ``pytest -rs``). On a GPU it
 checks what the CPU suite cannot: a tiny run of ``c2`` and of ``coadapt_sp`` (SAC) completes on
 ``cuda`` with every network, replay buffer and D_init on the device, a sampled batch is the
-buffer's rows gathered on the device, and the surrogate scores designs there. CUDA kernels are
-not bit-identical to the CPU's, so records are compared for shape and sanity, not bytes.
+buffer's rows gathered on the device (and a ``train()`` call's block of batches the per-step
+samples), and the surrogate scores designs there. CUDA kernels are not bit-identical to the
+CPU's, so records are compared for shape and sanity, not bytes.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from budgets import TINY
 from gymnasium import spaces
 
 import c2envs  # noqa: F401  (registers the envs)
+from c2algos.batches import step_batches
 from c2algos.codesign import CoDesign
 from c2algos.codesign.buffers import GrowingReplayBuffer
 from c2bench import resolve_config, run_codesign
@@ -63,6 +65,19 @@ def test_networks_buffers_and_d_init_live_on_the_device():
             assert all(t.is_cuda for t in buffer._device_columns.values())
             batch = buffer.sample(64)
             assert all(t.is_cuda for t in batch[:5])
+        # A train() call's block of batches (indices copied to the GPU once) is the per-step
+        # samples' rows, draw for draw, the individual's mixed batch included.
+        models = [trainer.population, trainer.individual]
+        np.random.seed(2)
+        blocks = list(step_batches(models, 3, 64))
+        np.random.seed(2)
+        for batches in blocks:
+            for batch, model in zip(batches, models, strict=True):
+                expected = model.replay_buffer.sample(64)
+                assert all(
+                    x.is_cuda and th.equal(x, y)
+                    for x, y in zip(batch[:5], expected[:5], strict=True)
+                )
         states = trainer.d_init.sample_tensor(4, np.random.default_rng(0))
         assert states.is_cuda and states.shape == (2, trainer.env.observation_space.shape[0])
         scores = trainer.surrogate(4, np.random.default_rng(0))(

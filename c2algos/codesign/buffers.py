@@ -10,10 +10,14 @@ from the float32 rows (no dtype casts, no second copy).
 The rows also live as torch tensors on the run's device (:attr:`GrowingReplayBuffer.device`):
 on the CPU these are views of the NumPy arrays (no second copy), on a GPU a copy in its memory
 written once per stored block of transitions. A sample draws its indices from NumPy's global
-generator exactly as SB3 does (so a CPU run samples the same rows as before), moves those
-indices to the device (the only host-to-device copy of a gradient step) and gathers the batch
-there: no per-column copies, no casts. :class:`StateBuffer` (D_init) keeps its states on the
-device likewise, and :class:`MixedSampler` joins its two shares there.
+generator exactly as SB3 does (:meth:`GrowingReplayBuffer.draw_indices`, so a CPU run samples
+the same rows as before), moves those indices to the device and gathers the batch there
+(:meth:`GrowingReplayBuffer.gather`): no per-column copies, no casts. The buffers and
+:class:`MixedSampler` (which joins its two shares on the device) are block samplers
+(:class:`~c2algos.batches.BlockSampler`), so the algorithms' ``train()`` draws all of its
+gradient steps' indices first and copies them to the device once
+(:func:`c2algos.batches.step_batches`): a gradient step moves no data between host and device.
+:class:`StateBuffer` (D_init) keeps its states on the device likewise.
 """
 
 from __future__ import annotations
@@ -171,6 +175,24 @@ class GrowingReplayBuffer(_sb3.BufferHooks, ReplayBuffer):
             if self.pos == self.buffer_size:
                 self.full, self.pos = True, 0
 
+    def draw_indices(self, batch_size: int) -> np.ndarray:
+        """The row indices SB3's ``sample(batch_size)`` draws: uniform over the stored rows, from
+        NumPy's global generator (one env, so no env index is drawn)."""
+        return np.random.randint(0, self.size(), size=batch_size)
+
+    def gather(self, index: th.Tensor) -> ReplayBufferSamples:
+        """The batch of the rows ``index`` (an int64 tensor on :attr:`device`), gathered there."""
+        return ReplayBufferSamples(
+            *(self._device_columns[name].index_select(0, index) for name in self._COLUMNS)
+        )
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> ReplayBufferSamples:
+        """SB3's ``sample``: ``batch_size`` rows drawn uniformly (:meth:`draw_indices`), gathered
+        on the device (:meth:`gather`); with a ``VecNormalize`` ``env``, SB3's host path."""
+        if env is not None:
+            return super().sample(batch_size, env)
+        return self.gather(th.as_tensor(self.draw_indices(batch_size), device=self.device))
+
     def _samples(
         self, batch_inds: np.ndarray, env: VecNormalize | None = None
     ) -> ReplayBufferSamples:
@@ -183,11 +205,7 @@ class GrowingReplayBuffer(_sb3.BufferHooks, ReplayBuffer):
                 _sb3.normalize_reward(self, self.rewards[batch_inds], env),
             )
             return ReplayBufferSamples(*(self.to_torch(column, copy=False) for column in columns))
-        # One env, so no env index to draw; the rows are gathered on the device.
-        index = th.as_tensor(batch_inds, device=self.device)
-        return ReplayBufferSamples(
-            *(self._device_columns[name].index_select(0, index) for name in self._COLUMNS)
-        )
+        return self.gather(th.as_tensor(batch_inds, device=self.device))
 
 
 class StateBuffer:
@@ -251,29 +269,60 @@ class StateBuffer:
 class MixedSampler:
     """Samples a share of each batch from a second buffer (Luck et al.: 10 % from D_pop).
 
-    Stands in for an algorithm's ``replay_buffer``: SB3's ``train()`` only calls ``sample``.
+    Stands in for an algorithm's ``replay_buffer``: SB3's ``train()`` only calls ``sample``,
+    c2algos' ``train()`` :meth:`draw_indices` and :meth:`gather` (through
+    :func:`c2algos.batches.step_batches`). A batch's first rows come from ``primary``, its last
+    ``round(batch_size * secondary_share)`` from ``secondary`` (none while it is empty), drawn
+    in that order.
 
     Args:
         primary: the buffer most of each batch comes from (D_ind).
-        secondary: the buffer of the other share (D_pop).
+        secondary: the buffer of the other share (D_pop), on the same device.
         secondary_share: share of each batch drawn from ``secondary``, in [0, 1).
     """
 
     def __init__(
-        self, primary: ReplayBuffer, secondary: ReplayBuffer, secondary_share: float
+        self,
+        primary: GrowingReplayBuffer,
+        secondary: GrowingReplayBuffer,
+        secondary_share: float,
     ) -> None:
         self.primary, self.secondary, self.secondary_share = primary, secondary, secondary_share
+
+    @property
+    def device(self) -> th.device:
+        """The buffers' device."""
+        return self.primary.device
 
     def size(self) -> int:
         return self.primary.size()
 
-    def sample(self, batch_size: int, env=None) -> ReplayBufferSamples:
-        k = int(round(batch_size * self.secondary_share)) if self.secondary.size() else 0
+    def _secondary_rows(self, batch_size: int) -> int:
+        """How many of a batch's rows come from ``secondary``."""
+        return int(round(batch_size * self.secondary_share)) if self.secondary.size() else 0
+
+    def draw_indices(self, batch_size: int) -> np.ndarray:
+        """The primary's share of the row indices, then the secondary's, as :meth:`sample`
+        draws them."""
+        k = self._secondary_rows(batch_size)
+        a = self.primary.draw_indices(batch_size - k)
+        return a if k == 0 else np.concatenate([a, self.secondary.draw_indices(k)])
+
+    def gather(self, index: th.Tensor) -> ReplayBufferSamples:
+        """The batch of the rows ``index`` names (:meth:`draw_indices`'s layout), on the device."""
+        k = self._secondary_rows(len(index))
+        a = self.primary.gather(index[: len(index) - k])
+        return a if k == 0 else _joined(a, self.secondary.gather(index[len(index) - k :]))
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> ReplayBufferSamples:
+        k = self._secondary_rows(batch_size)
         a = self.primary.sample(batch_size - k, env)
-        if k == 0:
-            return a
-        b = self.secondary.sample(k, env)
-        # Optional fields (e.g. SB3's n-step discounts) are None in both.
-        return ReplayBufferSamples(
-            *(None if x is None else th.cat([x, y]) for x, y in zip(a, b, strict=True))
-        )
+        return a if k == 0 else _joined(a, self.secondary.sample(k, env))
+
+
+def _joined(a: ReplayBufferSamples, b: ReplayBufferSamples) -> ReplayBufferSamples:
+    """The rows of ``a`` then those of ``b``; optional fields (e.g. SB3's n-step discounts) are
+    None in both."""
+    return ReplayBufferSamples(
+        *(None if x is None else th.cat([x, y]) for x, y in zip(a, b, strict=True))
+    )
