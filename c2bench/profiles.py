@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from c2algos.codesign import get_method
-from c2algos.codesign.config import MAX_INT, RunConfig, field_names, short_repr
+from c2algos.codesign.config import MAX_INT, RunConfig, short_repr
 from c2bench.run_settings import RunSettings
 
 if sys.version_info >= (3, 11):
@@ -181,11 +181,6 @@ def resolve_run(
         # Else the validation below names episode_length (an int of 400 digits overflowed).
         if _is_number(length) and abs(length) <= MAX_INT:
             merged["beta_target_return"] = _as_float(per_step) * length
-    unknown = sorted(set(merged) - set(field_names()))
-    if unknown:
-        raise ValueError(
-            f"unknown config key(s) {short_repr(unknown)}; known keys: {field_names()}"
-        )
     identity = {"env_id": env_id, "method": method, "seed": seed, "device": device}
     config = RunConfig.from_dict({**merged, **identity, "env_kwargs": dict(env_kwargs or {})})
     return RunSettings(config, name, description)

@@ -25,7 +25,7 @@ from typing import Any
 import torch
 
 from c2algos.codesign import CoDesign, RunConfig
-from c2algos.codesign.loop import check_config, resolve_device
+from c2algos.codesign.loop import check_config
 from c2algos.codesign.trainer import Chunk
 from c2bench.history import add_design, rebuild_history
 from c2bench.run_plots import plot_beta, plot_designs
@@ -92,15 +92,11 @@ class CoDesignRun:
         self.dir = RunDirectory(out_dir)
         self._overwrite = overwrite
         self._check_presence(resume)
-        env = check_config(config)  # before anything is written; the loop takes this env
+        # Before anything is written: method, env, designs, device, checked once for the run.
+        self._checked = check_config(config)
         self._stack = ExitStack()
-        self._stack.callback(env.close)  # the loop closes it too; closing twice is harmless
-        try:
-            resolve_device(config.device)  # a device this machine lacks is refused here too
-        except ValueError:
-            self._stack.close()
-            raise
-        self._env = env
+        # The loop closes the env too; closing twice is harmless.
+        self._stack.callback(self._checked.env.close)
         self.config = config
         self.show_progress = progress
         self._stop_signal: int | None = None
@@ -166,6 +162,12 @@ class CoDesignRun:
         self._check_presence(resume)  # again, now that no other process can start it
         self.dir.check_contained()
         # Every check reads only; the directory changes after the last one passed.
+        if resume:
+            self._check_saved_config()
+        # The run's one loop: no files yet (its logs and study storage come below), and a
+        # fresh state the checkpoint's tensor shapes are checked against.
+        self.codesign = CoDesign(self._checked)
+        self._stack.callback(self.codesign.close)
         loaded = self._verified_checkpoint() if resume else None
         if not resume and self._overwrite and self.dir.exists():
             self.dir.remove_run()  # checked above: the folder holds the run's files only
@@ -177,13 +179,8 @@ class CoDesignRun:
             repaired = self.dir.repair_study()
             if repaired:
                 warnings.warn(repaired, stacklevel=3)
-        self.codesign = CoDesign(
-            self.config,
-            env=self._env,
-            log_dir=self.dir.log_dir(),
-            study_storage=self.dir.study_storage(),
-        )
-        self._stack.callback(self.codesign.close)
+        self.codesign.trainer.set_log_dir(self.dir.log_dir())
+        self.codesign.study_storage = self.dir.study_storage()
         if not resume:
             self.dir.create(self.settings.to_dict(), torch_threads=torch.get_num_threads())
         if loaded is None:
@@ -230,14 +227,11 @@ class CoDesignRun:
                 "the studies for optuna-dashboard: move it away and start again"
             ) from None
 
-    def _verified_checkpoint(self) -> tuple[dict[str, Any], dict[str, Any], str | None] | None:
-        """The checkpoint to resume from, with every check done and nothing changed yet: the
-        config, the checkpoint's hash and identity, the tables, chunks and policies it
-        covers, and the shapes of its tensors against this config's networks.
+    def _check_saved_config(self) -> None:
+        """Refuse a resume under another run's config; the run keeps its saved labels.
 
         Raises:
             ValueError: the directory holds another run's config.
-            RunDataError: naming what fails.
         """
         # A key added since that run began counts as what that run did (RunConfig.from_saved).
         # The labels (profile, description) say where the values came from, not what runs: a
@@ -253,16 +247,22 @@ class CoDesignRun:
                 "it is not overwritten: choose another --out"
             )
         self.settings = RunSettings(self.config, saved.profile, saved.description)
+
+    def _verified_checkpoint(self) -> tuple[dict[str, Any], dict[str, Any], str | None] | None:
+        """The checkpoint to resume from, with every check done and nothing changed yet: the
+        checkpoint's hash and identity, the tables, chunks and policies it covers, and the
+        shapes of its tensors against the fresh state of this run's loop (``self.codesign``,
+        not yet loaded).
+
+        Raises:
+            RunDataError: naming what fails.
+        """
         loaded = self.dir.load_checkpoint()
         if loaded is None:
             return None
         state, coverage, _ = loaded
         self.dir.verify_coverage(coverage)
-        reference = CoDesign(self.config)  # no files: only its tensors' shapes are needed
-        try:
-            mismatch = _shape_mismatch(reference.state_dict(), state, "state")
-        finally:
-            reference.close()
+        mismatch = _shape_mismatch(self.codesign.state_dict(), state, "state")
         if mismatch:
             raise RunDataError(
                 f"{self.dir.checkpoint}: {mismatch}: it was not written by a run of this "

@@ -357,7 +357,7 @@ def test_the_env_is_built_once_on_the_way_into_the_loop(tmp_path, monkeypatch):
         tiny_config(design_iterations=1, n_initial_designs=1), tmp_path, progress=False
     )
     try:
-        assert len(built) == 1 and run.codesign.env is run._env
+        assert len(built) == 1 and run.codesign.env is run._checked.env
     finally:
         run._stack.close()
 

@@ -1,6 +1,8 @@
 """How the initial designs are drawn (``initial_design_rule``): today's rule unchanged, the
 size-stratified rule spanning overall scale, the space-filling ones, validation."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from budgets import tiny_config
@@ -52,7 +54,7 @@ def test_the_default_rule_gives_todays_designs_and_a_named_rule_its_set():
     config = tiny_config("C2Ant-v0", n_initial_designs=3, design_iterations=3)
     assert config.initial_design_rule == "default_then_uniform"
     assert len(config.initial_designs) == 5  # envs.toml's fixed designs, as before
-    config.initial_designs = []
+    config = dataclasses.replace(config, initial_designs=[])
     loop = CoDesign(config)
     try:  # today's rule: the default design, then a uniform draw of the iteration's stream
         assert loop.choose_design(0)["morph"] == loop.env.unwrapped.default_morph.tolist()

@@ -3,6 +3,7 @@
 Public API: :class:`RunConfig` (every hyperparameter, with the paper's defaults),
 :data:`METHODS` / :func:`register_method` / :class:`MethodSpec` (method registry),
 :data:`SEARCHES` / :func:`register_search` / :class:`SearchSpec` (design searches),
+:func:`check_config` / :class:`CheckedConfig` (a config checked once against its method and env),
 :class:`ConcurrentTrainer` (the two networks and their buffers), :class:`QSurrogate` (Eq. 10),
 :func:`optuna_search` / :func:`pso_search` (design search) and :class:`CoDesign` (the loop,
 reporting to a :class:`CoDesignCallback`). Nothing here reads or writes run directories: the
@@ -11,6 +12,7 @@ reporting to a :class:`CoDesignCallback`). Nothing here reads or writes run dire
 
 from c2algos.codesign.config import RunConfig
 from c2algos.codesign.loop import (
+    CheckedConfig,
     CoDesign,
     CoDesignCallback,
     Progress,
@@ -35,6 +37,7 @@ __all__ = [
     "LEARNERS",
     "METHODS",
     "SEARCHES",
+    "CheckedConfig",
     "CoDesign",
     "CoDesignCallback",
     "ConcurrentTrainer",

@@ -9,10 +9,18 @@ differs from these defaults) all read this one field list, so a new hyperparamet
 
     exploration_noise: float = hp(0.1, "std of the Gaussian exploration noise", low=0.0)
 
+A config is frozen and checks itself when it is made, on every path: ``RunConfig(...)``,
+:meth:`RunConfig.from_dict` (a mapping, e.g. a run's saved config), a profile with overrides
+(``c2bench.resolve_run``, which ends in :meth:`~RunConfig.from_dict`) and
+``dataclasses.replace`` all run :meth:`RunConfig.validate` once, which names the first bad
+field, its value and what is allowed. What needs more than the config (the method's spec, the
+env's design space: the initial designs and the design sequence within its bounds) is checked
+once per run by :func:`c2algos.codesign.check_config`, whose result the loop reads.
+
 Registries that name things (samplers, beta rules, ...) are read at validation time, so a
 sampler registered by a user is valid as soon as it is registered; the method name is checked by
-``get_method`` (the method registry builds its learners from this config and is not imported
-here).
+``get_method`` in :func:`~c2algos.codesign.check_config` (the method registry builds its
+learners from this config and is not imported here).
 
 A field added after runs were saved whose default is not what those runs did carries a
 ``legacy`` value: :meth:`RunConfig.from_saved` reads a saved config that lacks the key with it,
@@ -168,13 +176,17 @@ def _precisions() -> Sequence[str]:
     return sorted(PRECISIONS)
 
 
-@dataclass
+@dataclass(frozen=True)
 class RunConfig:
-    """Everything that determines a co-design run (saved whole as the run's config)."""
+    """Everything that determines a co-design run (saved whole as the run's config).
+
+    Frozen (a changed copy: ``dataclasses.replace(config, key=value)``) and validated when
+    made: an invalid value raises ``ValueError`` naming the key and its allowed range.
+    """
 
     # --- identity
     env_id: str = hp("", "Gymnasium id of an env following the c2envs design contract")
-    # Checked against the registry by get_method (resolve_config, CoDesign): the registry's
+    # Checked against the registry by get_method (resolve_config, check_config): the registry's
     # module builds its learners from this config, so this module does not import it.
     method: str = hp("c2", "co-design method (a key of c2algos.codesign.METHODS)")
     seed: int = hp(0, "seed of every random draw of the run", low=0, high=2**32 - 1)
@@ -346,6 +358,9 @@ class RunConfig:
         low=0,
     )
 
+    def __post_init__(self) -> None:
+        self.validate()
+
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
@@ -380,12 +395,11 @@ class RunConfig:
             raise ValueError(
                 f"unknown config key(s) {short_repr(unknown)}; known keys: {field_names()}"
             )
-        config = cls(**values)
-        config.validate()
-        return config
+        return cls(**values)
 
     def validate(self) -> None:
-        """Raise ``ValueError`` naming the first invalid field, its value and what is allowed."""
+        """Raise ``ValueError`` naming the first invalid field, its value and what is allowed
+        (run when the config is made: a config that exists has passed it)."""
         for f in dataclasses.fields(self):
             _check_field(f, getattr(self, f.name))
         if self.n_initial_designs > self.design_iterations:

@@ -35,7 +35,7 @@ import torch as th
 from c2algos.codesign.config import RunConfig
 from c2algos.codesign.guard import TrustRegion, get_guard, guarded_search
 from c2algos.codesign.initial_designs import DEFAULT_RULE, drawn_initial_designs
-from c2algos.codesign.methods import get_method
+from c2algos.codesign.methods import MethodSpec, get_method
 from c2algos.codesign.probe import SurrogateProbe, probe_designs
 from c2algos.codesign.search import SEARCHES, SearchRequest, SearchSpec
 from c2algos.codesign.trainer import Chunk, ConcurrentTrainer
@@ -88,11 +88,41 @@ def make_env(config: RunConfig) -> gym.Env:
     return env
 
 
-def _follows_sequence(config: RunConfig) -> bool:
-    return get_method(config.method).search == "sequence" or bool(config.design_sequence)
+@dataclass(frozen=True)
+class CheckedConfig:
+    """A config checked once against what it names (:func:`check_config`): the facts derived
+    from it that need its method, its env or this machine, which :class:`CoDesign` and an
+    application read instead of deriving them again.
+
+    Attributes:
+        config: the (self-validated) config.
+        method: its method's spec (``get_method(config.method)``).
+        env: the run's env (:func:`make_env`), which the loop takes and closes.
+        device: the torch device ``config.device`` resolves to on this machine.
+        initial_designs: ``config.initial_designs`` as the env validated them.
+        design_sequence: ``config.design_sequence`` as the env validated them.
+    """
+
+    config: RunConfig
+    method: MethodSpec
+    env: gym.Env
+    device: str
+    initial_designs: list[np.ndarray]
+    design_sequence: list[np.ndarray]
+
+    @property
+    def follows_sequence(self) -> bool:
+        """Whether the later designs come from ``design_sequence`` instead of a search."""
+        return _follows_sequence(self.method, self.config)
 
 
-def _checked_designs(env: gym.Env, config: RunConfig) -> tuple[list[np.ndarray], list[np.ndarray]]:
+def _follows_sequence(method: MethodSpec, config: RunConfig) -> bool:
+    return method.search == "sequence" or bool(config.design_sequence)
+
+
+def _checked_designs(
+    env: gym.Env, config: RunConfig, method: MethodSpec
+) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """The config's initial designs and design sequence, validated by the env."""
     checked: dict[str, list[np.ndarray]] = {}
     for key in ("initial_designs", "design_sequence"):
@@ -103,7 +133,7 @@ def _checked_designs(env: gym.Env, config: RunConfig) -> tuple[list[np.ndarray],
             except ValueError as err:
                 raise ValueError(f"{key}[{i}] for {config.env_id}: {err}") from None
     later = config.design_iterations - config.n_initial_designs
-    if _follows_sequence(config) and len(checked["design_sequence"]) < later:
+    if _follows_sequence(method, config) and len(checked["design_sequence"]) < later:
         raise ValueError(
             f"design_sequence has {len(checked['design_sequence'])} designs; method "
             f"{config.method!r} needs one per later iteration ({later})"
@@ -111,19 +141,21 @@ def _checked_designs(env: gym.Env, config: RunConfig) -> tuple[list[np.ndarray],
     return checked["initial_designs"], checked["design_sequence"]
 
 
-def check_config(config: RunConfig) -> gym.Env:
-    """Raise ``ValueError`` for anything :class:`CoDesign` would refuse (config, method, env,
-    env_kwargs, designs) without building the networks; return the checked env, which
-    ``CoDesign(config, env=...)`` takes, so the env is built once on the way into the loop."""
-    config.validate()
-    get_method(config.method)
+def check_config(config: RunConfig) -> CheckedConfig:
+    """Check what the config names, once per run, without building the networks: its method,
+    its env and env_kwargs, its designs against the env's design space and its device; raise
+    ``ValueError`` for anything :class:`CoDesign` would refuse. The config's own fields were
+    checked when it was made (:class:`RunConfig`). ``CoDesign`` takes the result, so the env
+    is built and the designs are checked once on the way into the loop."""
+    method = get_method(config.method)
     env = make_env(config)
     try:
-        _checked_designs(env, config)
+        initial, sequence = _checked_designs(env, config, method)
+        device = resolve_device(config.device)
     except ValueError:
         env.close()
         raise
-    return env
+    return CheckedConfig(config, method, env, device, initial, sequence)
 
 
 @dataclass
@@ -162,41 +194,42 @@ class CoDesign:
     """Algorithm 1 for one config: the env, the two networks, the design choice.
 
     Args:
-        config: the run's config (validated here, unless ``env`` is given).
-        env: the env :func:`check_config` returned for this config (``None``: check the config
-            and build the env here).
-        device: torch device (``config.device`` when ``None``).
-        log_dir: folder of the SB3 loggers (``None``: no log files).
+        config: the run's config, or what :func:`check_config` made of it (a bare config is
+            checked here).
+        device: torch device (the config's, resolved by :func:`check_config`, when ``None``).
+        log_dir: folder of the SB3 loggers (``None``: no log files; later:
+            ``trainer.set_log_dir``).
         study_storage: Optuna storage of the per-iteration design searches (``None``: in
             memory); each study is named ``iteration-NNN`` with ``study_prefix`` before it.
 
     Raises:
-        ValueError: for an invalid config, env, initial design or design sequence.
+        ValueError: for an invalid env, initial design, design sequence or device.
     """
 
     def __init__(
         self,
-        config: RunConfig,
+        config: RunConfig | CheckedConfig,
         *,
-        env: gym.Env | None = None,
         device: str | None = None,
         log_dir: Any = None,
         study_storage: str | None = None,
         study_prefix: str = "",
     ) -> None:
-        self.env = check_config(config) if env is None else env
-        self.config = config
-        self.method = get_method(config.method)
+        checked = check_config(config) if isinstance(config, RunConfig) else config
+        config = checked.config
+        self.env, self.config, self.method = checked.env, config, checked.method
         self.sampler = self.method.sampler or config.search_sampler
         try:
-            self.device = resolve_device(device or config.device)
+            self.device = checked.device if device is None else resolve_device(device)
         except ValueError:
             self.env.close()
             raise
         self.space = self.env.unwrapped.morph_space
         self.names = tuple(self.env.unwrapped.morph_names)
-        # Checked by check_config already: this only converts them (no env is built).
-        self.initial_designs, self.design_sequence = _checked_designs(self.env, config)
+        self.initial_designs = checked.initial_designs
+        self.design_sequence = checked.design_sequence
+        # Whether the later designs come from design_sequence instead of a search.
+        self.follows_sequence = checked.follows_sequence
         self.study_storage, self.study_prefix = study_storage, study_prefix
         np.random.seed(config.seed)
         th.manual_seed(config.seed)
@@ -216,11 +249,6 @@ class CoDesign:
                 n_states=config.surrogate_states,
                 seed=config.seed,
             )
-
-    @property
-    def follows_sequence(self) -> bool:
-        """Whether the later designs come from ``design_sequence`` instead of a search."""
-        return _follows_sequence(self.config)
 
     # ------------------------------------------------------------------ state
     def state_dict(self) -> dict[str, Any]:

@@ -157,9 +157,6 @@ class ConcurrentTrainer:
     ) -> None:
         self.env, self.method, self.config, self.device = env, method, config, device
         self.stacked_updates = stacked_updates
-        # One log for every individual of the run: a fresh individual per design (no copy)
-        # continues it instead of reopening, and so truncating, its progress.csv.
-        self.individual_logger = make_logger(log_dir and log_dir / "individual")
         obs_dim = env.observation_space.shape[0]
         self.morph_slice = slice(obs_dim - len(env.unwrapped.morph_names), obs_dim)
         self.d_pop = GrowingReplayBuffer(
@@ -172,24 +169,40 @@ class ConcurrentTrainer:
         else:
             self.population = LEARNERS[method.population](env, config, device)
             self.population.replay_buffer = self.d_pop
-            self.population.set_logger(make_logger(log_dir and log_dir / "population"))
             self.d_ind = GrowingReplayBuffer(
                 config.ind_buffer_size, env.observation_space, env.action_space, device
             )
+        self.individual_logger: Logger | None = None
         self.individual = self._new_individual()
+        self.set_log_dir(log_dir)
         self.rng = np.random.default_rng(config.seed)  # exploration noise
         self.timing: dict[str, float] = defaultdict(float)
+
+    def set_log_dir(self, log_dir: Path | None) -> None:
+        """Send the SB3 loggers' output to ``log_dir`` (``None``: nowhere), closing the files
+        of the ones before (an application builds the trainer first and gives it its folder
+        once the run directory is ready)."""
+        self.close()
+        # One log for every individual of the run: a fresh individual per design (no copy)
+        # continues it instead of reopening, and so truncating, its progress.csv.
+        self.individual_logger = make_logger(log_dir and log_dir / "individual")
+        self.individual.set_logger(self.individual_logger)
+        if self.population is not None:
+            self.population.set_logger(make_logger(log_dir and log_dir / "population"))
 
     # ------------------------------------------------------------------ setup
     def _new_individual(self) -> BaseAlgorithm:
         model = LEARNERS[self.method.individual](self.env, self.config, self.device)
         mix = self.config.ind_pop_mix if self.d_ind is not self.d_pop else 0.0
         model.replay_buffer = MixedSampler(self.d_ind, self.d_pop, mix) if mix > 0 else self.d_ind
-        model.set_logger(self.individual_logger)
+        if self.individual_logger is not None:
+            model.set_logger(self.individual_logger)
         return model
 
     def close(self) -> None:
         """Closes the files of the SB3 loggers (progress.csv, TensorBoard events)."""
+        if self.individual_logger is None:
+            return
         self.individual_logger.close()
         if self.population is not None:
             self.population.logger.close()
