@@ -362,6 +362,37 @@ def test_the_env_is_built_once_on_the_way_into_the_loop(tmp_path, monkeypatch):
         run._stack.close()
 
 
+def test_a_resume_checks_its_config_and_builds_its_loop_once(tmp_path, monkeypatch):
+    # The checkpoint's tensor shapes are checked against the run's own loop, before it loads
+    # the checkpoint: no second env, method lookup or CoDesign (issue 44).
+    from collections import Counter
+
+    import c2algos.codesign.loop as loop
+
+    config = tiny_config(design_iterations=2, n_initial_designs=1, episodes_per_design=1)
+    CoDesignRun(config, tmp_path, progress=False).run_until(1)
+    calls = Counter()
+    for name in ("make_env", "get_method"):
+        real = getattr(loop, name)
+        monkeypatch.setattr(
+            loop, name, lambda *a, _real=real, _name=name: calls.update([_name]) or _real(*a)
+        )
+    init = loop.CoDesign.__init__
+    monkeypatch.setattr(
+        loop.CoDesign,
+        "__init__",
+        lambda self, *a, **k: calls.update(["CoDesign"]) or init(self, *a, **k),
+    )
+    run = CoDesignRun(config, tmp_path, resume=True, progress=False)
+    try:
+        assert calls == {"make_env": 1, "get_method": 1, "CoDesign": 1}
+        assert run.codesign.progress.iteration == 1 and run.codesign.env is run._checked.env
+    finally:
+        run._stack.close()
+    # Its SB3 logs went to the run directory's new session, as a fresh start's.
+    assert (tmp_path / "logs" / "session-1" / "individual" / "progress.csv").exists()
+
+
 @pytest.mark.parametrize("learner", ["adaptive_bc", "td3", "sac", "bcq"])
 def test_lean_actions_are_those_of_sb3s_predict_bit_for_bit(learner):
     # The rollouts, evaluations and probe act through predict_actions (no eval-mode walk per

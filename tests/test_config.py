@@ -106,6 +106,28 @@ def test_invalid_config_values_are_named(overrides, message):
         resolve_config("C2HalfCheetah-v0", "c2", "smoke", overrides=overrides)
 
 
+def test_a_config_is_frozen_and_checks_itself_however_it_is_made(tmp_path):
+    config = resolve_config("C2HalfCheetah-v0", "c2", "smoke")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.batch_size = 0
+    profile = tmp_path / "mine.toml"
+    profile.write_text("batch_size = 0\n")
+    made = {
+        "code": lambda: RunConfig(env_id="C2HalfCheetah-v0", batch_size=0),
+        "replace": lambda: dataclasses.replace(config, batch_size=0),
+        "dict": lambda: RunConfig.from_dict({**config.to_dict(), "batch_size": 0}),
+        "saved": lambda: RunConfig.from_saved({**config.to_dict(), "batch_size": 0}),
+        "profile": lambda: resolve_config("C2HalfCheetah-v0", "c2", str(profile)),
+        "override": lambda: resolve_config(
+            "C2HalfCheetah-v0", "c2", "smoke", overrides={"batch_size": 0}
+        ),
+    }
+    for path, make in made.items():
+        with pytest.raises(ValueError) as caught:
+            make()
+        assert str(caught.value) == ("batch_size = 0 is outside the allowed range [1, inf]"), path
+
+
 def test_unknown_profile():
     with pytest.raises(ValueError, match="unknown profile 'huge'"):
         resolve_config("C2HalfCheetah-v0", "c2", "huge")

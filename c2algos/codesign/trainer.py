@@ -40,9 +40,10 @@ Chunk = dict[str, np.ndarray]
 
 
 def make_logger(folder: Path | None) -> Logger:
-    """SB3 logger writing CSV (and TensorBoard when installed) to ``folder``."""
+    """SB3 logger writing CSV (and TensorBoard when installed) to ``folder`` (``None``: one
+    that writes nothing and makes no folder, where SB3's ``configure`` makes a temporary one)."""
     if folder is None:
-        return configure(None, [])
+        return Logger(folder=None, output_formats=[])
     formats = ["csv"]
     try:
         import tensorboard  # noqa: F401
