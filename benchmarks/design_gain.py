@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from c2algos.codesign.records import SOURCE_INITIAL
 from c2bench.leaderboard.reading import RunRecord, read_experiment, read_runs
 from c2bench.leaderboard.stats import format_p, mean_std, welch_pvalue
 
@@ -48,9 +49,9 @@ def start_and_gain(run: RunRecord, designs: str = "later") -> tuple[float, float
         if e["collector"] == "population":
             warmup[e["iteration"]].append(float(e["return"]))
     if designs == "initial":
-        chosen = [d for d in run.designs if d["source"] == "initial" and d["iteration"] > 0]
+        chosen = [d for d in run.designs if d["source"] == SOURCE_INITIAL and d["iteration"] > 0]
     else:
-        chosen = [d for d in run.designs if d["source"] != "initial"]
+        chosen = [d for d in run.designs if d["source"] != SOURCE_INITIAL]
     if not chosen or any(d["iteration"] not in warmup for d in chosen):
         return None
     starts = np.array([np.mean(warmup[d["iteration"]]) for d in chosen])

@@ -25,11 +25,12 @@ import numpy as np
 from scipy.stats import spearmanr
 
 import c2envs  # noqa: F401  (registers the C2 envs)
+from c2algos.codesign.records import SOURCE_OPTIMIZED
 from c2bench.leaderboard.reading import RunRecord, read_runs
 
 
 def optimised_designs(run: RunRecord) -> list[dict]:
-    return [d for d in run.designs if d["source"] == "optimized"]
+    return [d for d in run.designs if d["source"] == SOURCE_OPTIMIZED]
 
 
 def run_diagnostics(run: RunRecord, low: np.ndarray, high: np.ndarray, tol: float) -> tuple:

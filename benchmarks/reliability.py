@@ -677,7 +677,7 @@ def _listed(root: Path, run: str) -> tuple[bool, str]:
 
 def _designs_edit(edit: Callable[[list[dict]], list[dict]]) -> Callable[[RunDirectory], None]:
     def damage(rundir: RunDirectory) -> None:
-        records = edit(rundir.read_designs())
+        records = edit([r.to_row() for r in rundir.read_designs()])
         rundir.designs.write_text("".join(json.dumps(r) + "\n" for r in records))
 
     return damage

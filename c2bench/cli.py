@@ -308,7 +308,7 @@ def _run(args: argparse.Namespace) -> int:
             message += f"; free some space, then run {again}"
         print(message, file=sys.stderr)
         return EXIT_INPUT
-    best = summary["best"]
+    best = summary.best
     print(f"\nbest design (iteration {best['iteration']}, eval return {best['eval_return']:.2f}):")
     for name, value in best["morph"].items():
         print(f"  {name:<20} {value:.4f}")
@@ -316,7 +316,7 @@ def _run(args: argparse.Namespace) -> int:
     files = run.dir
     for path in (files.designs, files.plot, files.beta_plot, files.best_policy, files.study):
         print(f"  {path}")
-    print(f"  {files.root / summary['best_design_file']}")
+    print(f"  {files.root / summary.best_design_file}")
     return 0
 
 
@@ -345,8 +345,8 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         return EXIT_INPUT
     record = result["record"]
     print(
-        f"iteration {record['iteration']} ({record['source']}): recorded eval return "
-        f"{record['eval_return']:.4f} over {len(record['eval_seeds'])} episodes"
+        f"iteration {record.iteration} ({record.source}): recorded eval return "
+        f"{record.eval_return:.4f} over {len(record.eval_seeds)} episodes"
     )
     for seed, ret in zip(result["seeds"], result["returns"], strict=True):
         print(f"  seed {seed}: return {ret:.4f}")

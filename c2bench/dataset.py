@@ -128,13 +128,13 @@ def _designs(rundir: RunDirectory) -> tuple[dict[int, list[float]], Any]:
     ``designs.jsonl``, the current one from the checkpoint) and the best finished design
     (before the first finishes: the current one)."""
     records = rundir.read_designs()
-    designs = {r["iteration"]: [float(v) for v in r["morph"].values()] for r in records}
+    designs = {r.iteration: [float(v) for v in r.morph.values()] for r in records}
     loaded = rundir.load_checkpoint()
     current = loaded[0]["progress"] if loaded is not None else {}
     if current.get("design") is not None:
         designs[current["iteration"]] = [float(v) for v in current["design"]["morph"]]
     if records:
-        return designs, dict(max(records, key=lambda r: r["eval_return"])["morph"])
+        return designs, dict(max(records, key=lambda r: r.eval_return).morph)
     if current.get("design") is not None:
         return designs, designs[current["iteration"]]
     raise RunDataError(f"{rundir.root}: no design iteration started, so no transitions to export")

@@ -32,6 +32,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 
 from c2algos.codesign import LEARNERS, RunConfig, make_env
 from c2algos.codesign.loop import eval_seeds
+from c2algos.codesign.records import DesignRecord
 from c2algos.codesign.trainer import rollout
 from c2bench.registries import check_env_id, registered_method
 from c2bench.run_settings import RunSettings
@@ -62,7 +63,7 @@ def read_run_config(rundir: RunDirectory) -> RunSettings:
 
 
 def load_policy(
-    rundir: RunDirectory, config: RunConfig, record: dict[str, Any], env: gym.Env
+    rundir: RunDirectory, config: RunConfig, record: DesignRecord, env: gym.Env
 ) -> BaseAlgorithm:
     """The individual policy of the design ``record``, on the CPU, without unpickling.
 
@@ -80,16 +81,16 @@ def load_policy(
     spec = registered_method(config.method)
     model = LEARNERS[spec.individual](env, config, "cpu")
     learner = type(model)
-    recorded = record.get("policy_class")
+    recorded = record.policy_class
     # Only the class name is compared: the run names a class, it never chooses the code, and
     # a class moved to another module since the run was made is still the same learner.
     if recorded is not None and str(recorded).rpartition(":")[2] != learner.__qualname__:
         raise RunDataError(
-            f"{rundir.designs}: iteration {record['iteration']}: policy_class {recorded!r} is "
+            f"{rundir.designs}: iteration {record.iteration}: policy_class {recorded!r} is "
             f"not the learner of method {config.method!r} ({learner.__module__}:"
             f"{learner.__qualname__}); c2 eval builds policies from the method registry only"
         )
-    path = rundir.policy_path(record["iteration"])
+    path = rundir.policy_path(record.iteration)
     name = str(path.relative_to(rundir.root))
     recorded_sha = rundir.recorded_policy_digests().get(name)
     if recorded_sha is not None and path.is_file() and file_sha256(path) != recorded_sha:
@@ -129,13 +130,13 @@ def _first_words(err: Exception, limit: int = 160) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def select_design(rundir: RunDirectory, design: str) -> dict[str, Any]:
+def select_design(rundir: RunDirectory, design: str) -> DesignRecord:
     """The record of ``design``: ``"best"`` or an iteration number (0-based)."""
     records = rundir.read_designs()
     if not records:
         raise RunDataError(f"{rundir.root}: no finished design iteration to evaluate")
     if design == "best":
-        return max(records, key=lambda r: r["eval_return"])
+        return max(records, key=lambda r: r.eval_return)
     try:
         iteration = int(design)
     except ValueError:
@@ -178,8 +179,8 @@ def evaluate_run(
     rundir = RunDirectory(run_dir)
     config = read_run_config(rundir).config
     record = select_design(rundir, design)
-    n = len(record["eval_seeds"]) if episodes is None else int(episodes)
-    seeds = eval_seeds(dataclasses.replace(config, eval_episodes=n), record["iteration"])
+    n = len(record.eval_seeds) if episodes is None else int(episodes)
+    seeds = eval_seeds(dataclasses.replace(config, eval_episodes=n), record.iteration)
     render = _render_kwargs(config, video_size) if video else {}
     env = make_env(dataclasses.replace(config, env_kwargs={**config.env_kwargs, **render}))
     videos = []
@@ -218,14 +219,14 @@ def _render_kwargs(config: RunConfig, size: tuple[int, int] | None) -> dict[str,
     return kwargs
 
 
-def _design_of(rundir: RunDirectory, record: dict[str, Any], env: gym.Env) -> list[float]:
+def _design_of(rundir: RunDirectory, record: DesignRecord, env: gym.Env) -> list[float]:
     """The record's design in the env's coordinate order; it must name exactly those."""
     names = list(env.unwrapped.morph_names)
-    morph = record["morph"]
+    morph = record.morph
     if not isinstance(morph, dict) or set(morph) != set(names):
         shown = sorted(morph) if isinstance(morph, dict) else repr(morph)
         raise RunDataError(
-            f"{rundir.designs}: iteration {record['iteration']}: design coordinates {shown}, "
+            f"{rundir.designs}: iteration {record.iteration}: design coordinates {shown}, "
             f"the env's are {names}"
         )
     return [morph[name] for name in names]

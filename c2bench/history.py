@@ -18,6 +18,7 @@ from typing import Any
 import optuna
 from optuna.trial import TrialState
 
+from c2algos.codesign.records import DesignRecord
 from c2algos.codesign.studies import fresh_study, quiet_optuna
 
 HISTORY_STUDY = "codesign-history"
@@ -28,7 +29,7 @@ def rebuild_history(
     storage: str | optuna.storages.BaseStorage,
     identity: dict[str, Any],
     bounds: dict[str, tuple[float, float]],
-    records: list[dict[str, Any]],
+    records: list[DesignRecord],
 ) -> optuna.Study:
     """(Re)create the history study from ``records`` (the run's design records)."""
     study = fresh_study(storage, HISTORY_STUDY, "eval_return", identity)
@@ -39,25 +40,25 @@ def rebuild_history(
 
 @quiet_optuna()
 def add_design(
-    study: optuna.Study, bounds: dict[str, tuple[float, float]], record: dict[str, Any]
+    study: optuna.Study, bounds: dict[str, tuple[float, float]], record: DesignRecord
 ) -> None:
     """One design iteration as a finished trial of the history study (a failed trial when
     its return is not finite)."""
-    value = float(record["eval_return"])
+    value = float(record.eval_return)
     study.add_trial(
         optuna.trial.create_trial(
             state=TrialState.COMPLETE if math.isfinite(value) else TrialState.FAIL,
-            params=dict(record["morph"]),
+            params=dict(record.morph),
             distributions={
                 name: optuna.distributions.FloatDistribution(low, high)
                 for name, (low, high) in bounds.items()
             },
             value=value if math.isfinite(value) else None,
             user_attrs={
-                "iteration": record["iteration"],
-                "source": record["source"],
-                "surrogate": record["surrogate"],
-                "env_steps": record.get("env_steps"),
+                "iteration": record.iteration,
+                "source": record.source,
+                "surrogate": record.surrogate,
+                "env_steps": record.env_steps,
             },
         )
     )

@@ -34,6 +34,7 @@ import weakref
 from pathlib import Path
 from typing import Any
 
+from c2algos.codesign.records import DesignRecord
 from c2bench.run_plots import plot_beta, plot_design_history, plot_designs
 
 DESIGN_PLOT = "designs.png"  # beside eval_return.png in the run directory
@@ -75,7 +76,7 @@ def _logger(run: Any):
     return _LOGGERS[run]
 
 
-def after_design(run: Any, record: dict[str, Any]) -> None:
+def after_design(run: Any, record: DesignRecord) -> None:
     """Redraw the run's figures and log ``record``'s scalars (``run``: a
     :class:`~c2bench.run.CoDesignRun` whose ``record`` was just saved)."""
     try:
@@ -87,13 +88,13 @@ def after_design(run: Any, record: dict[str, Any]) -> None:
         plot_design_history(
             records, directory.root / DESIGN_PLOT, bounds=getattr(run, "bounds", None), title=title
         )
-        mine = [row for row in episodes if row["iteration"] == record["iteration"]]
-        beta = mine[-1]["beta"] if mine else None
+        mine = [row for row in episodes if row.iteration == record.iteration]
+        beta = mine[-1].beta if mine else None
         logger = _logger(run)
         if logger is not None:
             for key, value in design_scalars(record, beta).items():
                 logger.record(key, value)
-            logger.dump(step=record["iteration"])
+            logger.dump(step=record.iteration)
     except Exception as err:  # noqa: BLE001 - the run goes on; its records are saved
         warnings.warn(
             f"{run.dir.root}: the live plots or scalars of iteration {record.get('iteration')} "

@@ -26,6 +26,13 @@ import torch
 
 from c2algos.codesign import CoDesign, RunConfig
 from c2algos.codesign.loop import check_config, resolve_device
+from c2algos.codesign.records import (
+    RUN_KEYS,
+    DesignRecord,
+    EpisodeRecord,
+    ProbeRecord,
+    SummaryRecord,
+)
 from c2algos.codesign.trainer import Chunk
 from c2bench.history import add_design, rebuild_history
 from c2bench.run_plots import plot_beta, plot_designs
@@ -213,12 +220,7 @@ class CoDesignRun:
             name: (float(lo), float(hi))
             for name, lo, hi in zip(self.codesign.names, space.low, space.high, strict=True)
         }
-        identity = {
-            "env_id": cfg.env_id,
-            "method": cfg.method,
-            "seed": cfg.seed,
-            "profile": self.settings.profile,
-        }
+        identity = {**{k: getattr(cfg, k) for k in RUN_KEYS}, "profile": self.settings.profile}
         designs = self.dir.read_designs()
         try:
             self.history = rebuild_history(self.dir.study_storage(), identity, self.bounds, designs)
@@ -271,23 +273,23 @@ class CoDesignRun:
         return loaded
 
     # ------------------------------------------------------------------ callback
-    def on_episode(self, row: dict[str, Any], chunk: Chunk) -> None:
-        name = self.dir.chunk_path(row["iteration"], row["episode"]).name
-        self.coverage["chunks"][name] = self.dir.save_chunk(row["iteration"], row["episode"], chunk)
+    def on_episode(self, row: EpisodeRecord, chunk: Chunk) -> None:
+        name = self.dir.chunk_path(row.iteration, row.episode).name
+        self.coverage["chunks"][name] = self.dir.save_chunk(row.iteration, row.episode, chunk)
         self._chain(self.dir.episodes, self.dir.append_episode(row))
         self.coverage["episode_rows"] += 1
         self._checkpoint()
         if self._bar is not None:
             self._bar.update(1)
 
-    def on_design(self, record: dict[str, Any], is_best: bool) -> None:
-        record["timing_s"]["checkpointing"] = self.checkpoint_s
+    def on_design(self, record: DesignRecord, is_best: bool) -> None:
+        record.timing_s["checkpointing"] = self.checkpoint_s
         self.checkpoint_s = 0.0
-        record["policy"] = self.dir.save_policy(
-            record["iteration"], self.codesign.trainer.individual.save, is_best
+        record.policy = self.dir.save_policy(
+            record.iteration, self.codesign.trainer.individual.save, is_best
         )
-        record["policy_class"] = _qualified_name(type(self.codesign.trainer.individual))
-        self.dir.cover_policy(self.coverage, record["policy"])
+        record.policy_class = _qualified_name(type(self.codesign.trainer.individual))
+        self.dir.cover_policy(self.coverage, record.policy)
         self._chain(self.dir.designs, self.dir.append_design(record))
         self.coverage["design_rows"] += 1
         add_design(self.history, self.bounds, record)
@@ -296,15 +298,15 @@ class CoDesignRun:
 
         after_design(self, record)
         if self._bar is not None:
-            pop = record["eval_return_population"]
+            pop, surrogate = record.eval_return_population, record.surrogate
             self._bar.write(
-                f"iteration {record['iteration']} ({record['source']}): eval return "
-                f"{record['eval_return']:.1f}"
+                f"iteration {record.iteration} ({record.source}): eval return "
+                f"{record.eval_return:.1f}"
                 + ("" if pop is None else f", population {pop:.1f}")
-                + ("" if record["surrogate"] is None else f", surrogate {record['surrogate']:.4g}")
+                + ("" if surrogate is None else f", surrogate {surrogate:.4g}")
             )
 
-    def on_probe(self, record: dict[str, Any]) -> None:
+    def on_probe(self, record: ProbeRecord) -> None:
         # Before its design row: a resume truncates probe.jsonl to the rows designs.jsonl has.
         self._chain(self.dir.probe, self.dir.append_probe(record))
 
@@ -344,7 +346,7 @@ class CoDesignRun:
         self._stopping = True
         raise _StopNow(name)
 
-    def run(self) -> dict[str, Any]:
+    def run(self) -> SummaryRecord:
         """Run (or continue) to the end and return the summary.
 
         Raises:
@@ -383,7 +385,7 @@ class CoDesignRun:
         self._stop_after = iterations
         self._run()
 
-    def _run(self) -> dict[str, Any] | None:
+    def _run(self) -> SummaryRecord | None:
         """:meth:`run`, or ``None`` where ``_stop_after`` stopped it."""
         from tqdm.auto import tqdm
 
@@ -417,7 +419,7 @@ class CoDesignRun:
                 for s, handler in previous.items():
                     signal.signal(s, handler)
 
-    def _finish(self) -> dict[str, Any]:
+    def _finish(self) -> SummaryRecord:
         codesign, best = self.codesign, self.codesign.progress.best
         unwrapped = codesign.env.unwrapped
         unwrapped.set_morph(best["morph"])
@@ -428,27 +430,24 @@ class CoDesignRun:
         title = f"{self.config.method} on {self.config.env_id}"
         plot_designs(self.dir.read_designs(), self.dir.plot, title=title)
         plot_beta(self.dir.read_episodes(), self.dir.beta_plot, title=title)
-        summary = {
-            "status": "complete",
-            "env_id": self.config.env_id,
-            "method": self.config.method,
-            "seed": self.config.seed,
-            "profile": self.settings.profile,
-            "best": best,
-            "best_design_file": design_file.name,
-            "best_design_export": exported,
-            "individual_class": type(codesign.trainer.individual).__name__,
-            "policy_class": _qualified_name(type(codesign.trainer.individual)),
-            "best_policy": self.dir.best_policy.name,
-            "env_steps": codesign.progress.env_steps,
-            "integrity": self.dir.integrity(self.coverage),
-            "precision": self.config.precision,
-        }
         # As config.json: the precision the networks ran in, where it is not the requested
         # one (bf16 on a CPU without bf16 runs in fp32); this process's, which finished it.
         effective = self.settings.effective_precision()
-        if effective != self.config.precision:
-            summary["precision_effective"] = effective
+        summary = SummaryRecord(
+            status="complete",
+            **{k: getattr(self.config, k) for k in RUN_KEYS},
+            profile=self.settings.profile,
+            best=best,
+            best_design_file=design_file.name,
+            best_design_export=exported,
+            individual_class=type(codesign.trainer.individual).__name__,
+            policy_class=_qualified_name(type(codesign.trainer.individual)),
+            best_policy=self.dir.best_policy.name,
+            env_steps=codesign.progress.env_steps,
+            integrity=self.dir.integrity(self.coverage),
+            precision=self.config.precision,
+            precision_effective=None if effective == self.config.precision else effective,
+        )
         self.dir.write_summary(summary)
         return summary
 
@@ -491,7 +490,7 @@ def run_codesign(
     progress: bool = True,
     overwrite: bool = False,
     threads: int | None = 1,
-) -> dict[str, Any]:
+) -> SummaryRecord:
     """Run a co-design experiment to completion in ``out_dir``; see :class:`CoDesignRun`.
     ``threads``: torch's intra-op threads during the run, as ``c2 run --threads`` (``None``:
     the caller's), the caller's count restored after (:mod:`c2bench.threads`)."""

@@ -10,9 +10,10 @@ import io
 from pathlib import Path
 from typing import Any
 
+from c2algos.codesign.records import SOURCES
 from c2bench.rundir import atomic_write_bytes
 
-_MARKERS = {"initial": "s", "optimized": "o", "random": "^", "sequence": "D"}
+_MARKERS = dict(zip(SOURCES, "so^D", strict=True))  # by design source
 
 
 def _figure():

@@ -7,7 +7,9 @@
                                   once with ``config.json``; a branched run's also says
                                   from what (``branched_from``, see :meth:`RunDirectory.branch`)
 ``designs.jsonl``                 one JSON object per finished design iteration
-``episodes.csv``                  one row per training episode (:data:`EPISODE_COLUMNS`)
+                                  (:class:`~c2algos.codesign.records.DesignRecord`)
+``episodes.csv``                  one row per training episode
+                                  (:class:`~c2algos.codesign.records.EpisodeRecord`)
 ``optuna.journal``                the Optuna studies (``optuna-dashboard optuna.journal``)
 ``logs/session-K/``               SB3 logger output (CSV, TensorBoard when installed) per launch
 ``checkpoints/state.pt``          the loop's state (tensors and plain values), what it covers
@@ -23,12 +25,17 @@
 ``probe.jsonl``                   the surrogate probe (option ``probe_designs``): one JSON object
                                   per design iteration, the probe designs' surrogate scores and
                                   zero-shot returns of the population policy
+                                  (:class:`~c2algos.codesign.records.ProbeRecord`)
 ``summary.json``                  written last: ``status: complete``, the best design and the
                                   tables' and policies' hashes (``integrity``)
+                                  (:class:`~c2algos.codesign.records.SummaryRecord`)
 ``bench.log``                     a sweep's (``c2 bench run``) stdout and stderr of this run
 ``.lock``                         held (``flock``) by the process that runs the directory;
                                   removed when it ends
 ================================  ==========================================================
+
+The rows' fields are defined once, in :mod:`c2algos.codesign.records`: this class writes a
+record with its ``to_row()`` and reads one back with its ``from_row()``, which checks it.
 
 Every file is written through a temp file and a rename, so a kill -9 leaves either the old or
 the new version; tables are appended a line at a time, with ``\\n`` line ends. Keeping the
@@ -88,11 +95,19 @@ from typing import Any
 import numpy as np
 import optuna
 
-EPISODE_COLUMNS = ("iteration", "episode", "return", "length", "beta", "collector")
-DESIGN_KEYS = ("iteration", "morph", "source", "eval_return")
-IDENTITY_KEYS = ("env_id", "method", "seed", "config_sha256", "run_id")
+from c2algos.codesign.records import (
+    RUN_KEYS,
+    DesignRecord,
+    EpisodeRecord,
+    ProbeRecord,
+    RecordError,
+    SummaryRecord,
+)
+
+EPISODE_COLUMNS = EpisodeRecord.keys_of()
+IDENTITY_KEYS = (*RUN_KEYS, "config_sha256", "run_id")
 # Config keys named in the identity itself, and those that may differ between launches.
-_NAMED_KEYS, LAUNCH_KEYS = ("env_id", "method", "seed"), ("device",)
+_NAMED_KEYS, LAUNCH_KEYS = RUN_KEYS, ("device",)
 BENCH_LOG = "bench.log"  # written by the sweep runner, beside the run's own files
 _CHUNK_NAME = re.compile(r"it(\d{4})_ep(\d{5})\.npz")
 # What a run writes, by folder: nothing else in a run directory is ever deleted, and a fresh
@@ -456,9 +471,7 @@ class RunDirectory:
             if not isinstance(record.get("run_id"), str):
                 raise RunDataError(f"{self.identity_file}: no run_id")
             self._identity = {
-                "env_id": config.get("env_id"),
-                "method": config.get("method"),
-                "seed": config.get("seed"),
+                **{k: config.get(k) for k in RUN_KEYS},
                 "config_sha256": config_sha256(config),
                 "run_id": record["run_id"],
             }
@@ -541,8 +554,8 @@ class RunDirectory:
                 for row in source._parse_designs(
                     source._covered_lines(source.designs, coverage["design_rows"])
                 ):
-                    policy = source.policy_path(row["iteration"])
-                    atomic_write_bytes(new.policy_path(row["iteration"]), policy.read_bytes())
+                    policy = source.policy_path(row.iteration)
+                    atomic_write_bytes(new.policy_path(row.iteration), policy.read_bytes())
                 if source.best_policy.is_file():
                     atomic_write_bytes(
                         new.best_policy, source._inside(source.best_policy).read_bytes()
@@ -599,20 +612,26 @@ class RunDirectory:
         )
 
     # ------------------------------------------------------------------ summary
-    def write_summary(self, summary: dict[str, Any]) -> None:
-        text = json.dumps(summary, indent=2, default=float) + "\n"
+    def write_summary(self, summary: SummaryRecord) -> None:
+        text = json.dumps(summary.to_row(), indent=2, default=float) + "\n"
         atomic_write_text(self._inside(self.summary), text)
 
-    def read_summary(self) -> dict[str, Any] | None:
-        """The summary, or ``None`` while the run is unfinished (no file yet)."""
-        return self._read_json(self.summary) if self.summary.exists() else None
+    def read_summary(self) -> SummaryRecord | None:
+        """The summary, checked, or ``None`` while the run is unfinished (no file yet).
+
+        Raises:
+            RunDataError: it is no JSON object, or not a summary record (naming the key).
+        """
+        if not self.summary.exists():
+            return None
+        return _record(SummaryRecord, self._read_json(self.summary), str(self.summary))
 
     def is_complete(self) -> bool:
         try:
             summary = self.read_summary()
         except RunDataError:
             return False
-        return summary is not None and summary.get("status") == "complete"
+        return summary is not None and summary.complete
 
     def _read_json(self, path: Path) -> dict[str, Any]:
         try:
@@ -642,64 +661,52 @@ class RunDirectory:
         except (OSError, UnicodeDecodeError) as err:
             raise RunDataError(f"{path}: unreadable ({err})") from None
 
-    def append_design(self, record: dict[str, Any]) -> list[str]:
+    def append_design(self, record: DesignRecord) -> list[str]:
         """Append one design record; returns the line written (for :func:`chain_sha256`)."""
-        return self._append_line(self.designs, json.dumps(record))
+        return self._append_line(self.designs, json.dumps(record.to_row()))
 
-    def read_designs(self) -> list[dict[str, Any]]:
-        """Every design record, checked: one JSON object per line with consecutive
-        iterations from 0 and the keys of :data:`DESIGN_KEYS`.
+    def read_designs(self) -> list[DesignRecord]:
+        """Every design record, checked: one JSON object per line, each a
+        :class:`~c2algos.codesign.records.DesignRecord`, with consecutive iterations from 0.
 
         Raises:
             RunDataError: naming the file, the line and what is wrong with it.
         """
         return self._parse_designs(self._lines(self.designs))
 
-    def _parse_designs(self, lines: list[str]) -> list[dict[str, Any]]:
+    def _parse_designs(self, lines: list[str]) -> list[DesignRecord]:
         records = []
-        for n, line in enumerate(lines, start=1):
-            where = f"{self.designs}:{n}"
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError as err:
-                raise RunDataError(f"{where}: malformed line ({err})") from None
-            if not isinstance(record, dict) or not all(k in record for k in DESIGN_KEYS):
-                raise RunDataError(f"{where}: a design record needs the keys {DESIGN_KEYS}")
-            if record["iteration"] != len(records):
+        for n, row in enumerate(_json_lines(self.designs, lines), start=1):
+            record = _record(DesignRecord, row, f"{self.designs}:{n}")
+            if record.iteration != len(records):
                 raise RunDataError(
-                    f"{where}: iteration {record['iteration']!r}, expected {len(records)}"
+                    f"{self.designs}:{n}: iteration {record.iteration!r}, expected {len(records)}"
                 )
             records.append(record)
         return records
 
-    def append_probe(self, record: dict[str, Any]) -> list[str]:
+    def append_probe(self, record: ProbeRecord) -> list[str]:
         """Append one design iteration's probe record (see :func:`read_probe`); returns the
         line written."""
-        return self._append_line(self.probe, json.dumps(record))
+        return self._append_line(self.probe, json.dumps(record.to_row()))
 
-    def read_probe(self) -> list[dict[str, Any]]:
-        """The surrogate probe's records, one per design iteration, in order: each
-        ``{"iteration": i, "designs": [{"morph", "score", "return", "discounted_return"}, ...]}``;
-        ``[]`` for a run made without the probe.
+    def read_probe(self) -> list[ProbeRecord]:
+        """The surrogate probe's records, one per design iteration, in order
+        (:class:`~c2algos.codesign.records.ProbeRecord`); ``[]`` for a run made without the
+        probe.
 
         Raises:
             RunDataError: naming the file and line of a malformed record.
         """
         return self._parse_probe(self._lines(self.probe))
 
-    def _parse_probe(self, lines: list[str]) -> list[dict[str, Any]]:
-        records = []
-        for n, line in enumerate(lines, start=1):
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError as err:
-                raise RunDataError(f"{self.probe}:{n}: malformed line ({err})") from None
-            if not isinstance(record, dict) or not isinstance(record.get("designs"), list):
-                raise RunDataError(f"{self.probe}:{n}: a probe record needs 'iteration', 'designs'")
-            records.append(record)
-        return records
+    def _parse_probe(self, lines: list[str]) -> list[ProbeRecord]:
+        return [
+            _record(ProbeRecord, row, f"{self.probe}:{n}")
+            for n, row in enumerate(_json_lines(self.probe, lines), start=1)
+        ]
 
-    def append_episode(self, row: dict[str, Any]) -> list[str]:
+    def append_episode(self, row: EpisodeRecord) -> list[str]:
         """Append one training-episode row (and the header, to a new table); returns the
         lines written."""
         new = not self._inside(self.episodes).exists()
@@ -707,32 +714,20 @@ class RunDirectory:
         writer = csv.writer(text, lineterminator="\n")
         if new:
             writer.writerow(EPISODE_COLUMNS)
-        writer.writerow(["" if row.get(c) is None else row[c] for c in EPISODE_COLUMNS])
+        writer.writerow(["" if v is None else v for v in row.to_row().values()])
         with naming(self.episodes), self.episodes.open("a", newline="") as f:
             f.write(text.getvalue())
         return text.getvalue().splitlines()
 
-    def read_episodes(self) -> list[dict[str, Any]]:
+    def read_episodes(self) -> list[EpisodeRecord]:
         """Every training-episode row, typed; ``RunDataError`` for a malformed row."""
         return self._parse_episodes(self._lines(self.episodes))
 
-    def _parse_episodes(self, lines: list[str]) -> list[dict[str, Any]]:
-        typed = []
-        for n, row in enumerate(csv.DictReader(lines), start=2):
-            try:
-                typed.append(
-                    {
-                        "iteration": int(row["iteration"]),
-                        "episode": int(row["episode"]),
-                        "return": float(row["return"]),
-                        "length": int(row["length"]),
-                        "beta": float(row["beta"]) if row.get("beta") else None,
-                        "collector": row.get("collector") or "individual",
-                    }
-                )
-            except (KeyError, TypeError, ValueError) as err:
-                raise RunDataError(f"{self.episodes}:{n}: malformed row ({err})") from None
-        return typed
+    def _parse_episodes(self, lines: list[str]) -> list[EpisodeRecord]:
+        return [
+            _record(EpisodeRecord, row, f"{self.episodes}:{n}")
+            for n, row in enumerate(csv.DictReader(lines), start=2)
+        ]
 
     def _covered_lines(self, path: Path, keep: int) -> list[str]:
         """The first ``keep`` lines of ``path``, which a checkpoint covers (read only)."""
@@ -901,7 +896,7 @@ class RunDirectory:
             self._covered_lines(self.episodes, episode_rows + 1 if episode_rows else 0)
         )
         for n, record in enumerate(designs, start=1):
-            policy = self.policy_path(record["iteration"])
+            policy = self.policy_path(record.iteration)
             if not policy.is_file():
                 raise RunDataError(
                     f"{policy}: missing (the policy of {self.designs.name} line {n}); it "
@@ -977,15 +972,15 @@ class RunDirectory:
         :meth:`save_policy` returns it) in ``coverage``."""
         coverage["policies"][policy] = file_sha256(self._inside(self.root / policy))
 
-    def policy_digests(self, records: list[dict[str, Any]]) -> dict[str, str]:
+    def policy_digests(self, records: list[DesignRecord]) -> dict[str, str]:
         """The SHA-256 of each record's policy file, by its path in the run directory."""
         digests = {}
         for record in records:
-            policy = self.policy_path(record["iteration"])
+            policy = self.policy_path(record.iteration)
             digests[str(policy.relative_to(self.root))] = file_sha256(policy)
         return digests
 
-    def _check_digests(self, coverage: dict[str, Any], designs: list[dict[str, Any]]) -> None:
+    def _check_digests(self, coverage: dict[str, Any], designs: list[DesignRecord]) -> None:
         """The covered lines and policies against the SHA-256 the checkpoint recorded (a
         checkpoint written before they were recorded has none, and is not checked)."""
         recorded = coverage.get("sha256")
@@ -1053,8 +1048,8 @@ class RunDirectory:
         newest checkpoint's (``{}`` for a run made before they were recorded, or without a
         checkpoint that loads)."""
         summary = self.read_summary()
-        if summary is not None and isinstance(summary.get("integrity"), dict):
-            policies = summary["integrity"].get("policies")
+        if summary is not None and summary.integrity is not None:
+            policies = summary.integrity.get("policies")
             return dict(policies) if isinstance(policies, dict) else {}
         try:
             loaded = self.load_checkpoint()
@@ -1110,6 +1105,23 @@ class RunDirectory:
         for folder in (self.chunks, self.root / "checkpoints", self.policies):
             if folder.is_dir() and not folder.is_symlink() and not any(folder.iterdir()):
                 self._inside(folder).rmdir()
+
+
+def _json_lines(path: Path, lines: list[str]) -> Iterator[Any]:
+    """Each line of a JSON-lines table, parsed; ``RunDataError`` naming a malformed one."""
+    for n, line in enumerate(lines, start=1):
+        try:
+            yield json.loads(line)
+        except json.JSONDecodeError as err:
+            raise RunDataError(f"{path}:{n}: malformed line ({err})") from None
+
+
+def _record(kind: type[Any], row: Any, where: str) -> Any:
+    """``kind.from_row(row)``, its :class:`RecordError` raised as :class:`RunDataError`."""
+    try:
+        return kind.from_row(row, where)
+    except RecordError as err:
+        raise RunDataError(str(err)) from None
 
 
 def _is_folder(path: Path) -> bool:

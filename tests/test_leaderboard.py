@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
+from c2algos.codesign.records import SummaryRecord
 from c2bench.leaderboard import cli as bench_cli
 from c2bench.leaderboard.experiment import (
     EXPERIMENT_JSON,
@@ -448,7 +449,7 @@ def write_complete_run(run_dir: Path, env_id: str, method: str, seed: int) -> No
     directory = RunDirectory(run_dir)
     directory.root.mkdir(parents=True)
     directory.write_config({"env_id": env_id, "method": method, "seed": seed, "profile": "smoke"})
-    directory.write_summary({"status": "complete"})
+    directory.write_summary(SummaryRecord.from_row({"status": "complete"}))
 
 
 def test_run_status(tmp_path: Path) -> None:
@@ -460,9 +461,9 @@ def test_run_status(tmp_path: Path) -> None:
     directory = RunDirectory(run_dir)
     directory.write_config({"env_id": HC, "method": "c2", "seed": 0})
     assert run_status(run_dir) == "partial"
-    directory.write_summary({"status": "running"})
+    directory.write_summary(SummaryRecord.from_row({"status": "running"}))
     assert run_status(run_dir) == "partial"
-    directory.write_summary({"status": "complete"})
+    directory.write_summary(SummaryRecord.from_row({"status": "complete"}))
     assert run_status(run_dir) == "complete"
 
 
@@ -509,9 +510,9 @@ FAKE_C2 = textwrap.dedent(
                 if stopped:
                     (out / "stopped").write_text(signal.Signals(stopped[0]).name)
                     sys.exit(130)
-                d.append_design({"iteration": i, "morph": {"a": 1.0}, "source": "initial",
-                                 "eval_return": 1.0 + args.seed, "env_steps": 10 * (i + 1)})
-            d.write_summary({"status": "complete"})
+                d.append_design(DesignRecord.from_row({"iteration": i, "morph": {"a": 1.0}, "source": "initial",
+                                 "eval_return": 1.0 + args.seed, "env_steps": 10 * (i + 1)}))
+            d.write_summary(SummaryRecord.from_row({"status": "complete"}))
     except RunLockedError as err:
         print(err, file=sys.stderr)
         sys.exit(3)

@@ -8,6 +8,7 @@ from budgets import tiny_config
 
 import c2envs  # noqa: F401  (registers the envs)
 from c2algos.codesign.probe import probe_designs
+from c2algos.codesign.records import DesignRecord, ProbeRecord
 from c2bench import RunDirectory, run_codesign
 
 
@@ -67,8 +68,12 @@ def test_a_resume_drops_probe_rows_that_the_checkpoint_does_not_cover(tmp_path):
     rundir = RunDirectory(tmp_path)
     rundir.root.mkdir(exist_ok=True)
     for i in range(3):
-        rundir.append_probe({"iteration": i, "designs": []})
+        rundir.append_probe(ProbeRecord.from_row({"iteration": i, "designs": []}))
         if i < 2:
-            rundir.append_design({"iteration": i, "morph": {}, "source": "x", "eval_return": 0})
+            rundir.append_design(
+                DesignRecord.from_row(
+                    {"iteration": i, "morph": {}, "source": "x", "eval_return": 0}
+                )
+            )
     rundir.restore({"design_rows": 2, "episode_rows": 0, "chunks": {}})
     assert [r["iteration"] for r in rundir.read_probe()] == [0, 1]

@@ -20,6 +20,7 @@ import torch as th
 from budgets import TINY
 
 import c2envs  # noqa: F401
+from c2algos.codesign.records import DesignRecord
 from c2bench import CoDesignRun, RunDirectory, resolve_config, run_codesign
 from c2bench import rundir as rundir_module
 from c2bench.cli import main as c2_main
@@ -326,8 +327,16 @@ def test_files_have_normal_permissions_and_stray_temps_are_removed(tmp_path, mon
 
 def test_read_designs_names_the_damaged_line(tmp_path):
     rundir = RunDirectory(tmp_path)
-    rundir.append_design({"iteration": 0, "morph": {}, "source": "initial", "eval_return": 1.0})
-    rundir.append_design({"iteration": 2, "morph": {}, "source": "initial", "eval_return": 1.0})
+    rundir.append_design(
+        DesignRecord.from_row(
+            {"iteration": 0, "morph": {}, "source": "initial", "eval_return": 1.0}
+        )
+    )
+    rundir.append_design(
+        DesignRecord.from_row(
+            {"iteration": 2, "morph": {}, "source": "initial", "eval_return": 1.0}
+        )
+    )
     with pytest.raises(RunDataError, match=r"designs.jsonl:2: iteration 2, expected 1"):
         rundir.read_designs()
 

@@ -23,6 +23,7 @@ from scipy import stats as sps
 import c2envs  # noqa: F401  (registers the env ids the runs name)
 from c2algos.codesign import RunConfig
 from c2algos.codesign.loop import eval_seeds
+from c2algos.codesign.records import DesignRecord, EpisodeRecord, ProbeRecord, SummaryRecord
 from c2bench.leaderboard import cli as bench_cli
 from c2bench.leaderboard.aggregate import PairCheck, best_so_far, build_report, table_columns
 from c2bench.leaderboard.experiment import EXPERIMENT_JSON, parse_experiment, run_dir_for
@@ -105,35 +106,41 @@ def write_run(
         morph = dict(zip(names, rng.uniform(0.5, 1.5, len(names)).tolist(), strict=True))
         for e in range(episodes):
             directory.append_episode(
-                {
-                    "iteration": i,
-                    "episode": e,
-                    "return": episode_returns(i, e) if episode_returns else ret - 1 + e,
-                    "length": 100,
-                    "beta": betas(i, e) if betas else 0.4,
-                    "collector": "individual",
-                }
+                EpisodeRecord.from_row(
+                    {
+                        "iteration": i,
+                        "episode": e,
+                        "return": episode_returns(i, e) if episode_returns else ret - 1 + e,
+                        "length": 100,
+                        "beta": betas(i, e) if betas else 0.4,
+                        "collector": "individual",
+                    }
+                )
             )
         directory.append_design(
-            {
-                "iteration": i,
-                "morph": morph,
-                "source": "initial" if i < n_initial else source,
-                "surrogate": None if i < n_initial else 1.0,
-                "eval_return": ret,
-                "eval_returns": [ret],
-                "eval_seeds": eval_seeds(RunConfig(seed=seed, eval_episodes=1), i),
-                "eval_return_population": None if population is None else population[i],
-                "episodes": episodes,
-                "env_steps": 100 * episodes * (i + 1),
-                "wall_time_s": 1.5,
-                "timing_s": {},
-            }
+            DesignRecord.from_row(
+                {
+                    "iteration": i,
+                    "morph": morph,
+                    "source": "initial" if i < n_initial else source,
+                    "surrogate": None if i < n_initial else 1.0,
+                    "eval_return": ret,
+                    "eval_returns": [ret],
+                    "eval_seeds": eval_seeds(RunConfig(seed=seed, eval_episodes=1), i),
+                    "eval_return_population": None if population is None else population[i],
+                    "episodes": episodes,
+                    "env_steps": 100 * episodes * (i + 1),
+                    "wall_time_s": 1.5,
+                    "timing_s": {},
+                }
+            )
         )
     if complete:
         best = int(np.argmax(returns))
         directory.write_summary(
-            {"status": "complete", "best": {"iteration": best, "eval_return": returns[best]}}
+            SummaryRecord.from_row(
+                {"status": "complete", "best": {"iteration": best, "eval_return": returns[best]}}
+            )
         )
     return directory
 
@@ -855,7 +862,7 @@ def test_surrogate_fidelity_table(tmp_path: Path) -> None:
             if sign is not None:  # random has no surrogate: no probe.jsonl
                 probes[(method, seed)] = _probe_records(rng, 3, sign)
                 for record in probes[(method, seed)]:
-                    run.append_probe(record)
+                    run.append_probe(ProbeRecord.from_row(record))
     # One design with a non-finite score is left out of its iteration, not the whole run.
     broken = probes[("c2", 0)][2]["designs"]
     (tmp_path / "c20" / "probe.jsonl").write_text(
@@ -928,7 +935,7 @@ def test_a_malformed_probe_is_a_problem_and_its_run_leaves_the_probe_table(tmp_p
     for seed in (0, 1):
         run = write_run(tmp_path / f"c2{seed}", HC, "c2", seed, [1.0, 2.0])
         for record in _probe_records(rng, 2, 1.0):
-            run.append_probe(record)
+            run.append_probe(ProbeRecord.from_row(record))
     with (tmp_path / "c21" / "probe.jsonl").open("a") as f:
         f.write('{"iteration": 2, "desi\n')  # a torn line
     report = build_report(tmp_path)

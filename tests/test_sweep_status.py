@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from c2algos.codesign.records import DesignRecord, SummaryRecord
 from c2bench.leaderboard import cli as bench_cli
 from c2bench.leaderboard.experiment import parse_experiment, run_dir_for
 from c2bench.leaderboard.sweep_status import describe_status, seconds_left, sweep_status
@@ -28,16 +29,18 @@ def write_run(out: Path, env: str, method: str, seed: int, seconds: list[float],
     directory.write_config({"env_id": env, "method": method, "seed": seed})
     for i, s in enumerate(seconds):
         directory.append_design(
-            {
-                "iteration": i,
-                "morph": {"a": 1.0},
-                "source": "x",
-                "eval_return": 0.0,
-                "wall_time_s": s,
-            }
+            DesignRecord.from_row(
+                {
+                    "iteration": i,
+                    "morph": {"a": 1.0},
+                    "source": "x",
+                    "eval_return": 0.0,
+                    "wall_time_s": s,
+                }
+            )
         )
     if complete:
-        directory.write_summary({"status": "complete"})
+        directory.write_summary(SummaryRecord.from_row({"status": "complete"}))
 
 
 @pytest.fixture
@@ -95,15 +98,17 @@ def test_runs_no_complete_run_can_time_are_unknown_never_zero(tmp_path: Path):
     directory.root.mkdir(parents=True)
     directory.write_config({"env_id": HC, "method": "c2", "seed": 0})
     directory.append_design(
-        {
-            "iteration": 0,
-            "morph": {"a": 1.0},
-            "source": "x",
-            "eval_return": 0.0,
-            "wall_time_s": 1800,
-        }
+        DesignRecord.from_row(
+            {
+                "iteration": 0,
+                "morph": {"a": 1.0},
+                "source": "x",
+                "eval_return": 0.0,
+                "wall_time_s": 1800,
+            }
+        )
     )
-    directory.write_summary({"status": "complete"})
+    directory.write_summary(SummaryRecord.from_row({"status": "complete"}))
     exp2 = parse_experiment(
         {"name": "x", "groups": {**groups, "c": {**groups["a"], "seeds": [1]}}}, check_names=False
     )

@@ -37,6 +37,13 @@ from c2algos.codesign.guard import TrustRegion, get_guard, guarded_search
 from c2algos.codesign.initial_designs import DEFAULT_RULE, drawn_initial_designs
 from c2algos.codesign.methods import get_method
 from c2algos.codesign.probe import SurrogateProbe, probe_designs
+from c2algos.codesign.records import (
+    RUN_KEYS,
+    SOURCE_INITIAL,
+    DesignRecord,
+    EpisodeRecord,
+    ProbeRecord,
+)
 from c2algos.codesign.search import SEARCHES, SearchRequest, SearchSpec
 from c2algos.codesign.trainer import Chunk, ConcurrentTrainer
 
@@ -144,13 +151,13 @@ class Progress:
 class CoDesignCallback(Protocol):
     """What :meth:`CoDesign.run` reports; an application persists it."""
 
-    def on_episode(self, row: dict[str, Any], chunk: Chunk) -> None:
+    def on_episode(self, row: EpisodeRecord, chunk: Chunk) -> None:
         """A training episode finished: its table row and its transitions."""
 
-    def on_design(self, record: dict[str, Any], is_best: bool) -> None:
+    def on_design(self, record: DesignRecord, is_best: bool) -> None:
         """A design iteration finished: its record (``is_best``: the best so far)."""
 
-    def on_probe(self, record: dict[str, Any]) -> None:
+    def on_probe(self, record: ProbeRecord) -> None:
         """With ``probe_designs``: the surrogate probe of the iteration about to be reported
         (just before its :meth:`on_design`). Optional: a callback without it gets none."""
 
@@ -341,9 +348,7 @@ class CoDesign:
             study_name=f"{self.study_prefix}iteration-{iteration:03d}",
             sampler=self.sampler,
             user_attrs={
-                "env_id": cfg.env_id,
-                "method": cfg.method,
-                "seed": cfg.seed,
+                **{k: getattr(cfg, k) for k in RUN_KEYS},
                 "iteration": iteration,
                 "objective": "Q-surrogate of the population network (Eq. 10)",
             },
@@ -351,7 +356,7 @@ class CoDesign:
         if search is not None and search.needs_surrogate:
             self._guard(request)
         if search is None:
-            source, morph = "initial", self._initial_design(iteration, rng)
+            source, morph = SOURCE_INITIAL, self._initial_design(iteration, rng)
         else:
             source, morph = search.source, search.propose(request)
         morph = np.clip(morph, self.space.low, self.space.high)
@@ -413,16 +418,16 @@ class CoDesign:
                 collector="population" if warmup else "individual",
                 update=not warmup,
             )
-            row = {
-                "iteration": p.iteration,
-                "episode": p.episode,
-                "return": float(chunk["episode_return"]),
-                "length": int(chunk["episode_length"]),
-                "beta": trainer.beta,
-                "collector": "population" if warmup else "individual",
-            }
+            row = EpisodeRecord(
+                iteration=p.iteration,
+                episode=p.episode,
+                return_=float(chunk["episode_return"]),
+                length=int(chunk["episode_length"]),
+                beta=trainer.beta,
+                collector="population" if warmup else "individual",
+            )
             p.episode += 1
-            p.env_steps += row["length"]
+            p.env_steps += row.length
             now = time.perf_counter()
             p.iteration_wall_s += now - mark
             mark = now
@@ -430,7 +435,7 @@ class CoDesign:
             if callback.should_stop():
                 return False
         record = self._evaluate_design()
-        record["wall_time_s"] = p.iteration_wall_s + time.perf_counter() - mark
+        record.wall_time_s = p.iteration_wall_s + time.perf_counter() - mark
         on_probe = getattr(callback, "on_probe", None)
         if self.probe is not None and on_probe is not None:
             on_probe(
@@ -441,20 +446,20 @@ class CoDesign:
                     p.iteration,
                 )
             )
-        is_best = p.best is None or record["eval_return"] > p.best["eval_return"]
+        is_best = p.best is None or record.eval_return > p.best["eval_return"]
         if p.trust_region is not None and p.trust_region["pending"]:
             region = TrustRegion(**p.trust_region)
             region.update(improved=is_best)
             p.trust_region = region.state_dict()
         if is_best:
-            p.best = {k: record[k] for k in ("iteration", "morph", "eval_return")}
+            p.best = record.best()
         p.iteration += 1
         p.episode = 0
         p.design = None
         callback.on_design(record, is_best)
         return not callback.should_stop()
 
-    def _evaluate_design(self) -> dict[str, Any]:
+    def _evaluate_design(self) -> DesignRecord:
         cfg, p, trainer = self.config, self.progress, self.trainer
         start = time.perf_counter()
         seeds = eval_seeds(cfg, p.iteration)
@@ -463,20 +468,19 @@ class CoDesign:
         population = None
         if cfg.eval_population and trainer.population is not None:
             population = trainer.evaluate(seeds, model=trainer.population)
-        return {
-            "iteration": p.iteration,
-            "morph": dict(zip(self.names, p.design["morph"], strict=True)),
-            "source": p.design["source"],
-            "surrogate": p.design["surrogate"],
-            "eval_return": float(np.mean(returns)),
-            "eval_returns": returns,
-            "eval_seeds": seeds,
-            # per evaluation episode, the sum of each reward term the env reports in info
-            "eval_reward_terms": [e["reward_terms"] for e in episodes],
-            "eval_return_population": None if population is None else float(np.mean(population)),
-            "episodes": self.episodes_for(p.iteration),
-            "env_steps": p.env_steps,
-            "timing_s": {
+        return DesignRecord(
+            iteration=p.iteration,
+            morph=dict(zip(self.names, p.design["morph"], strict=True)),
+            source=p.design["source"],
+            surrogate=p.design["surrogate"],
+            eval_return=float(np.mean(returns)),
+            eval_returns=returns,
+            eval_seeds=seeds,
+            eval_reward_terms=[e["reward_terms"] for e in episodes],
+            eval_return_population=None if population is None else float(np.mean(population)),
+            episodes=self.episodes_for(p.iteration),
+            env_steps=p.env_steps,
+            timing_s={
                 # The rollouts of the iteration (training and evaluation episodes), and of
                 # that time the policy's action choice and the env's steps.
                 "env_steps": trainer.timing["env_s"],
@@ -488,7 +492,7 @@ class CoDesign:
                 "study_save": p.study_save_s,
                 "evaluation": time.perf_counter() - start,
             },
-        }
+        )
 
     def close(self) -> None:
         self.trainer.close()

@@ -42,6 +42,7 @@ import numpy as np
 import optuna
 from optuna.trial import TrialState
 
+from c2algos.codesign.records import SOURCE_OPTIMIZED, SOURCE_RANDOM
 from c2algos.codesign.search import (
     SearchRequest,
     SearchSpec,
@@ -362,35 +363,35 @@ MIXED_SEARCHES = (
     SearchSpec(
         "bo-rounded",
         "bo (search_sampler, GP-UCB by default) on the relaxation, rounded to the grid",
-        "optimized",
+        SOURCE_OPTIMIZED,
         True,
         _bo_rounded,
     ),
     SearchSpec(
         "pso-rounded",
         "global-best PSO on the relaxation, rounded to the grid",
-        "optimized",
+        SOURCE_OPTIMIZED,
         True,
         _pso_rounded,
     ),
     SearchSpec(
         "tpe-mixed",
         "Optuna's TPE on the native stepped/categorical space (ask/tell)",
-        "optimized",
+        SOURCE_OPTIMIZED,
         True,
         _tpe,
     ),
     SearchSpec(
         "rf-bo",
         "random-forest BO (SMAC-style forest, UCB; the [rf] extra: scikit-learn)",
-        "optimized",
+        SOURCE_OPTIMIZED,
         True,
         _rf_bo,
     ),
     SearchSpec(
         "random-grid",
         "a uniformly random valid design of a mixed space",
-        "random",
+        SOURCE_RANDOM,
         False,
         _random_grid,
     ),

@@ -35,7 +35,6 @@ from __future__ import annotations
 import time
 import zlib
 from collections.abc import Callable
-from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -43,6 +42,7 @@ import torch as th
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from c2algos._sb3 import predict_actions
+from c2algos.codesign.records import ProbeDesign, ProbeRecord
 from c2algos.codesign.surrogate import QSurrogate
 
 __all__ = ["SurrogateProbe", "probe_designs"]
@@ -93,7 +93,7 @@ class SurrogateProbe:
         initial_states: Callable[[int, np.random.Generator], np.ndarray | th.Tensor],
         morph_slice: slice,
         iteration: int,
-    ) -> dict[str, Any]:
+    ) -> ProbeRecord:
         """One probe record: every probe design's score, zero-shot return and discounted return.
 
         Args:
@@ -108,21 +108,21 @@ class SurrogateProbe:
         surrogate = QSurrogate(model, initial_states(self.n_states, rng), morph_slice)
         scores = surrogate(self.designs)
         returns, discounted = self._rollouts(model)
-        return {
-            "iteration": iteration,
-            "designs": [
-                {
-                    "morph": morph.tolist(),
-                    "score": float(score),
-                    "return": float(ret),
-                    "discounted_return": float(disc),
-                }
+        return ProbeRecord(
+            iteration=iteration,
+            designs=[
+                ProbeDesign(
+                    morph=morph.tolist(),
+                    score=float(score),
+                    return_=float(ret),
+                    discounted_return=float(disc),
+                )
                 for morph, score, ret, disc in zip(
                     self.designs, scores, returns, discounted, strict=True
                 )
             ],
-            "seconds": time.perf_counter() - start,
-        }
+            seconds=time.perf_counter() - start,
+        )
 
     def _rollouts(self, model: BaseAlgorithm) -> tuple[np.ndarray, np.ndarray]:
         """One deterministic episode per probe design, all stepped together."""

@@ -43,6 +43,7 @@ from threadpoolctl import threadpool_limits
 
 import c2algos._pyswarms as _pyswarms
 from c2algos.codesign.gp import fit_gp, maximize_ucb
+from c2algos.codesign.records import SOURCE_OPTIMIZED, SOURCE_RANDOM, SOURCE_SEQUENCE
 from c2algos.codesign.registry import register
 from c2algos.codesign.studies import fresh_study, quiet_optuna
 
@@ -498,7 +499,8 @@ class SearchSpec:
     Args:
         name: its key (``MethodSpec.search``).
         description: one line for help texts.
-        source: what the design record gives as the design's ``source``.
+        source: what the design record gives as the design's ``source`` (one of
+            :data:`~c2algos.codesign.records.SOURCES`, or a word of the search's own).
         needs_surrogate: whether it reads ``request.surrogate`` (without one, before any data,
             the loop takes a uniformly random design instead).
         propose: ``request -> design`` (a ``[d]`` array inside ``[low, high]``).
@@ -554,22 +556,30 @@ for _search in (
     SearchSpec(
         "bo",
         "Bayesian optimisation of the Q-surrogate with an Optuna sampler (search_sampler)",
-        "optimized",
+        SOURCE_OPTIMIZED,
         True,
         _bayesian_optimisation,
     ),
     SearchSpec(
-        "pso", "global-best PSO over the Q-surrogate (Coadapt)", "optimized", True, _particle_swarm
+        "pso",
+        "global-best PSO over the Q-surrogate (Coadapt)",
+        SOURCE_OPTIMIZED,
+        True,
+        _particle_swarm,
     ),
     SearchSpec(
         "random",
         "a uniformly random design",
-        "random",
+        SOURCE_RANDOM,
         False,
         lambda r: r.rng.uniform(r.low, r.high),
     ),
     SearchSpec(
-        "sequence", "the next design of the config's design_sequence", "sequence", False, _sequence
+        "sequence",
+        "the next design of the config's design_sequence",
+        SOURCE_SEQUENCE,
+        False,
+        _sequence,
     ),
 ):
     register_search(_search)

@@ -54,6 +54,13 @@ import gymnasium as gym
 
 from c2algos.codesign import METHODS, RunConfig
 from c2algos.codesign.loop import eval_seeds
+from c2algos.codesign.records import (
+    BEST_KEYS,
+    RUN_KEYS,
+    DesignRecord,
+    EpisodeRecord,
+    SummaryRecord,
+)
 from c2bench.leaderboard.experiment import Experiment, run_dir_for
 from c2bench.registries import check_env_id
 from c2bench.rundir import RunDirectory, finite
@@ -88,9 +95,9 @@ _Run = namedtuple("_Run", "directory config designs episodes summary complete")
 def check_run(
     directory: RunDirectory,
     config: dict[str, Any],
-    designs: list[dict[str, Any]],
-    episodes: list[dict[str, Any]],
-    summary: dict[str, Any] | None,
+    designs: list[DesignRecord],
+    episodes: list[EpisodeRecord],
+    summary: SummaryRecord | None,
     *,
     root: Path,
     group: str = "",
@@ -106,7 +113,7 @@ def check_run(
     compared with the experiment's, since an experiment file may set a key that the run's code
     did not have.
     """
-    complete = summary is not None and summary.get("status") == "complete"
+    complete = summary is not None and summary.complete
     run = _Run(directory, config, designs, episodes, summary, complete)
     return [
         *_place(run, Path(root), group, experiment),
@@ -214,7 +221,7 @@ def _summary(run: _Run) -> list[Finding]:
     found = []
     differ = [
         f"{k} = {summary[k]!r} ({run.directory.config.name}: {config.get(k)!r})"
-        for k in ("env_id", "method", "seed", "profile")
+        for k in (*RUN_KEYS, "profile")
         if k in summary and summary[k] != config.get(k)
     ]
     if differ:
@@ -260,7 +267,7 @@ def _best(run: _Run, best: dict[str, Any]) -> list[Finding]:
             )
         ]
     record = run.designs[first_max]
-    differ = [k for k in ("eval_return", "morph") if k in best and best[k] != record[k]]
+    differ = [k for k in BEST_KEYS if k != "iteration" and k in best and best[k] != record[k]]
     if differ:
         return [
             (

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from c2algos.codesign.config import saved_values
+from c2algos.codesign.records import DesignRecord, EpisodeRecord, SummaryRecord
 from c2bench.leaderboard.consistency import KINDS, Finding, check_run
 from c2bench.leaderboard.experiment import EXPERIMENT_JSON, Experiment, run_dir_for
 from c2bench.rundir import RunDataError, RunDirectory, finite
@@ -96,9 +97,9 @@ class RunRecord:
     run_dir: Path
     group: str
     config: dict[str, Any]
-    designs: list[dict[str, Any]]
-    episodes: list[dict[str, Any]]
-    summary: dict[str, Any] | None
+    designs: list[DesignRecord]
+    episodes: list[EpisodeRecord]
+    summary: SummaryRecord | None
 
     @property
     def env_id(self) -> str:
@@ -118,7 +119,7 @@ class RunRecord:
 
     @property
     def complete(self) -> bool:
-        return self.summary is not None and self.summary.get("status") == "complete"
+        return self.summary is not None and self.summary.complete
 
     @property
     def label(self) -> str:
@@ -127,7 +128,7 @@ class RunRecord:
     @property
     def returns(self) -> np.ndarray:
         """``eval_return`` per design iteration, in order."""
-        return np.array([float(d["eval_return"]) for d in self.designs])
+        return np.array([float(d.eval_return) for d in self.designs])
 
     def budget_key(self) -> str:
         """The run's :data:`BUDGET_KEYS` values, as one comparable string."""
@@ -286,7 +287,7 @@ def _schedule_problem(config: dict[str, Any]) -> str | None:
 
 
 def _value_problems(
-    directory: RunDirectory, designs: list[dict[str, Any]], episodes: list[dict[str, Any]]
+    directory: RunDirectory, designs: list[DesignRecord], episodes: list[EpisodeRecord]
 ) -> list[Problem]:
     """Non-finite numbers, and design records without a number the report needs."""
     found: list[Finding] = []

@@ -57,6 +57,7 @@ from typing import Any
 import numpy as np
 
 from c2algos.codesign.config import RunConfig
+from c2algos.codesign.records import SOURCE_INITIAL, DesignRecord, EpisodeRecord
 from c2bench.leaderboard.reading import RunRecord, read_experiment, read_runs
 from c2bench.rundir import atomic_write_text
 
@@ -112,7 +113,7 @@ def retrain_file(run_dir: Path, ground: dict[str, Any] | None = None) -> Path:
 
 def chosen_design(run: RunRecord) -> dict[str, Any] | None:
     """The run's best-evaluated later design record (``None``: the run has no later design)."""
-    later = [d for d in run.designs if d.get("source") != "initial"]
+    later = [d for d in run.designs if d.get("source") != SOURCE_INITIAL]
     return max(later, key=lambda d: float(d["eval_return"])) if later else None
 
 
@@ -141,12 +142,12 @@ class _Collect:
     """The CoDesign callback of a retrain: keeps the one design record."""
 
     def __init__(self) -> None:
-        self.record: dict[str, Any] | None = None
+        self.record: DesignRecord | None = None
 
-    def on_episode(self, row: dict[str, Any], chunk: Any) -> None:
+    def on_episode(self, row: EpisodeRecord, chunk: Any) -> None:
         pass
 
-    def on_design(self, record: dict[str, Any], is_best: bool) -> None:
+    def on_design(self, record: DesignRecord, is_best: bool) -> None:
         self.record = record
 
     def should_stop(self) -> bool:
@@ -167,13 +168,13 @@ def retrain_design(config: RunConfig) -> dict[str, Any]:
         loop.env.close()
     record = callback.record
     return {
-        "morph": record["morph"],
+        "morph": record.morph,
         "train_seed": config.seed,
         "schedule": schedule_of(config),
-        "eval_return": record["eval_return"],
-        "eval_returns": record["eval_returns"],
-        "eval_seeds": record["eval_seeds"],
-        "env_steps": record["env_steps"],
+        "eval_return": record.eval_return,
+        "eval_returns": record.eval_returns,
+        "eval_seeds": record.eval_seeds,
+        "env_steps": record.env_steps,
         "wall_time_s": time.perf_counter() - start,
     }
 

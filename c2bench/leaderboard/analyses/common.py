@@ -6,12 +6,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from c2algos.codesign.records import RUN_KEYS
 from c2bench.leaderboard.model import MethodStats, PairCheck
 from c2bench.leaderboard.paper_table import PAPER_P_VALUES
 from c2bench.leaderboard.stats import mannwhitney_pvalue, probability_of_improvement, welch_pvalue
 
 # Settings that say which run it is, not how it ran (left out of the per-method differences).
-_IDENTITY = ("env_id", "method", "seed", "device", "description")
+_IDENTITY = (*RUN_KEYS, "device", "description")
 
 
 def _paper_p_value(env_id: str, a: str, b: str) -> float | None:

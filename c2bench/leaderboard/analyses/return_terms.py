@@ -6,6 +6,7 @@ from collections import defaultdict
 
 import numpy as np
 
+from c2algos.codesign.records import SOURCE_INITIAL
 from c2bench.leaderboard.model import MethodStats, ReturnTerms
 from c2bench.rundir import finite
 
@@ -20,7 +21,9 @@ def return_terms(methods: dict[str, MethodStats]) -> dict[str, ReturnTerms]:
         sums: dict[str, dict[int, list[float]]] = defaultdict(lambda: defaultdict(list))
         for run in s.runs:
             for d in run.designs:
-                if d.get("source") == "initial" or not isinstance(d.get("eval_reward_terms"), list):
+                if d.get("source") == SOURCE_INITIAL or not isinstance(
+                    d.get("eval_reward_terms"), list
+                ):
                     continue
                 for terms in d["eval_reward_terms"]:
                     if not isinstance(terms, dict) or not all(finite(v) for v in terms.values()):

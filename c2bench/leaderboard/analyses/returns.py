@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from c2algos.codesign import METHODS
+from c2algos.codesign.records import SOURCE_INITIAL
 from c2bench.leaderboard.analyses.common import _IDENTITY, _arm_paper_p, _welch
 from c2bench.leaderboard.model import Comparison, InitialMatch, MethodStats, cell
 from c2bench.leaderboard.reading import RunRecord
@@ -49,8 +50,8 @@ def method_stats(method: str, runs: list[RunRecord]) -> MethodStats:
     longest = max(len(r.designs) for r in runs)
     cells = {k: cell([r.returns[k] for r in runs if len(r.designs) > k]) for k in range(longest)}
     seed_means = _means(runs, lambda d: True)
-    initial = _means(runs, lambda d: d["source"] == "initial")
-    later = _means(runs, lambda d: d["source"] != "initial")
+    initial = _means(runs, lambda d: d["source"] == SOURCE_INITIAL)
+    later = _means(runs, lambda d: d["source"] != SOURCE_INITIAL)
     return MethodStats(
         method=method,
         runs=runs,
@@ -117,8 +118,8 @@ def initial_matches(methods: dict[str, MethodStats]) -> list[InitialMatch]:
             b = {r.seed: r for r in methods[other].runs}
             same = []
             for seed in sorted(set(a) & set(b)):
-                x = [d["eval_return"] for d in a[seed].designs if d["source"] == "initial"]
-                y = [d["eval_return"] for d in b[seed].designs if d["source"] == "initial"]
+                x = [d["eval_return"] for d in a[seed].designs if d["source"] == SOURCE_INITIAL]
+                y = [d["eval_return"] for d in b[seed].designs if d["source"] == SOURCE_INITIAL]
                 n = min(len(x), len(y))
                 if n:
                     same.append(bool(np.allclose(x[:n], y[:n], rtol=1e-9, atol=0.0)))
