@@ -26,14 +26,13 @@ import sys
 import tempfile
 from pathlib import Path
 
+from c2algos.codesign.records import TIMING_KEYS
 from c2bench.rundir import RunDirectory
 
 REFERENCE_ROOT = Path(__file__).parent / "results" / "record_parity"
 _LAYOUT = RunDirectory(".")
 # The tables a run writes (their names are the run directory's).
 RECORD_FILES = tuple(p.name for p in (_LAYOUT.designs, _LAYOUT.episodes, _LAYOUT.probe))
-# What a design or probe row records of time: it differs between two runs of the same code.
-TIMING_KEYS = ("timing_s", "wall_time_s", "seconds")
 OVERRIDES = {
     "episode_length": 40,
     "design_iterations": 3,

@@ -22,6 +22,7 @@ from typing import Any
 
 from c2algos.codesign import get_method
 from c2algos.codesign.config import MAX_INT, RunConfig, field_names, short_repr
+from c2algos.codesign.records import RUN_KEYS
 from c2bench.run_settings import RunSettings
 
 if sys.version_info >= (3, 11):
@@ -35,7 +36,7 @@ ENV_TABLE = "envs.toml"
 # "custom": c2bench.run_settings.UNPROFILED.)
 DEFAULT_PROFILE = "smoke"
 # Set by the command line's own flags, never by a profile or an override.
-IDENTITY_KEYS = ("env_id", "method", "seed", "profile", "device", "env_kwargs")
+IDENTITY_KEYS = (*RUN_KEYS, "profile", "device", "env_kwargs")
 
 
 def _profile_folder():

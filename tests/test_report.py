@@ -845,9 +845,9 @@ def _probe_records(rng: np.random.Generator, n_iterations: int, sign: float) -> 
         returns = rng.uniform(0.0, 100.0, 6)
         scores = sign * returns + rng.normal(0.0, 30.0, 6)
         designs = [
-            {"morph": {"a": 1.0}, "score": float(s), "return": float(r),
+            {"morph": [0.5 + k / 10], "score": float(s), "return": float(r),
              "discounted_return": float(0.5 * r)}
-            for s, r in zip(scores, returns, strict=True)
+            for k, (s, r) in enumerate(zip(scores, returns, strict=True))
         ]  # fmt: skip
         records.append({"iteration": i, "designs": designs, "seconds": 2.0 + i})
     return records
@@ -863,11 +863,12 @@ def test_surrogate_fidelity_table(tmp_path: Path) -> None:
                 probes[(method, seed)] = _probe_records(rng, 3, sign)
                 for record in probes[(method, seed)]:
                     run.append_probe(ProbeRecord.from_row(record))
-    # One design with a non-finite score is left out of its iteration, not the whole run.
+    # One design with a non-finite score (NaN, as json writes it) is left out of its iteration,
+    # not the whole run.
     broken = probes[("c2", 0)][2]["designs"]
     (tmp_path / "c20" / "probe.jsonl").write_text(
         "\n".join(json.dumps(r) for r in probes[("c2", 0)][:2])
-        + "\n" + json.dumps({"iteration": 2, "designs": [{**broken[0], "score": None},
+        + "\n" + json.dumps({"iteration": 2, "designs": [{**broken[0], "score": float("nan")},
                                                          *broken[1:]]}) + "\n"
     )  # fmt: skip
     broken_rows = broken[1:]

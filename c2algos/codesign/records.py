@@ -51,6 +51,7 @@ __all__ = [
     "SOURCE_RANDOM",
     "SOURCE_SEQUENCE",
     "SummaryRecord",
+    "TIMING_KEYS",
 ]
 
 #: The config keys that name a run: its env, its method and its seed (a run directory's
@@ -66,6 +67,10 @@ SOURCE_RANDOM = "random"  # a uniformly random design
 SOURCE_SEQUENCE = "sequence"  # the next design of the config's design_sequence
 SOURCES = (SOURCE_INITIAL, SOURCE_OPTIMIZED, SOURCE_RANDOM, SOURCE_SEQUENCE)
 
+#: What a design or probe record records of time: it differs between two runs of the same code
+#: (what a comparison of two runs' records leaves out).
+TIMING_KEYS = ("timing_s", "wall_time_s", "seconds")
+
 #: What the loop keeps of its best design record (its state's ``best``, the summary's).
 BEST_KEYS = ("iteration", "morph", "eval_return")
 
@@ -77,11 +82,12 @@ class RecordError(ValueError):
     """A row that is not a record of its kind: a missing or unknown key, or a mistyped value."""
 
 
-def _field(kind: type, presence: str = _OPTIONAL, key: str | None = None, **kw: Any) -> Any:
-    """A record field: its value's type, its presence (required, nullable, optional) and its
-    row key where that is no Python name (``return``)."""
-    default = () if presence == _REQUIRED else {"default": None}
-    return field(**dict(default), **kw, metadata={"kind": kind, "presence": presence, "key": key})
+def _field(kind: type, presence: str = _OPTIONAL, key: str | None = None, *, doc: str) -> Any:
+    """A record field: its value's type, its presence (required, nullable, optional), its row
+    key where that is no Python name (``return``) and what it is (the docs' field tables)."""
+    default = {} if presence == _REQUIRED else {"default": None}
+    meta = {"kind": kind, "presence": presence, "key": key, "doc": doc}
+    return field(**default, metadata=meta)
 
 
 def _typed(value: Any, kind: type, text: bool) -> Any:
@@ -201,20 +207,23 @@ class Record(Mapping[str, Any]):
 
 @dataclass(kw_only=True)
 class EpisodeRecord(Record):
-    """One training episode: a row of the episode table (its columns: :meth:`keys_of`)."""
+    """One training episode: a row of the episode table (CSV; the columns in this order)."""
 
     KIND: ClassVar[str] = "episode row"
     _TEXT: ClassVar[bool] = True
 
-    iteration: int = _field(int, _REQUIRED)  # the design iteration
-    episode: int = _field(int, _REQUIRED)  # the episode within it, from 0
-    return_: float = _field(float, _REQUIRED, key="return")  # the undiscounted episode return
-    length: int = _field(int, _REQUIRED)  # its env steps
-    # the adaptive BC weight after the episode (empty: a method without one)
-    beta: float | None = _field(float, _NULLABLE)
-    # which policy collected it: "individual", or "population" (pop_warmup_episodes); tables
-    # written before the column read as "individual"
-    collector: str = _field(str)
+    iteration: int = _field(int, _REQUIRED, doc="the design iteration")
+    episode: int = _field(int, _REQUIRED, doc="the episode within it, from 0")
+    return_: float = _field(float, _REQUIRED, key="return", doc="the undiscounted episode return")
+    length: int = _field(int, _REQUIRED, doc="its env steps")
+    beta: float | None = _field(
+        float, _NULLABLE, doc="the adaptive BC weight after the episode (empty: no such weight)"
+    )
+    collector: str = _field(
+        str,
+        doc="the policy that collected it: `individual`, or `population` (`pop_warmup_episodes`); "
+        "tables from before the column read as `individual`",
+    )
 
     @classmethod
     def _absent(cls, name: str) -> Any:
@@ -227,28 +236,40 @@ class DesignRecord(Record):
 
     KIND: ClassVar[str] = "design record"
 
-    iteration: int = _field(int, _REQUIRED)  # consecutive from 0
-    morph: dict[str, float] = _field(dict, _REQUIRED)  # the design, by the env's morph_names
-    source: str = _field(str, _REQUIRED)  # how it was chosen: one of SOURCES, or a search's word
-    # the Q-surrogate's prediction for it (Eq. 10); null before the first data
-    surrogate: float | None = _field(float, _NULLABLE)
-    eval_return: float = _field(float, _REQUIRED)  # mean of eval_returns
-    eval_returns: list[float] | None = _field(list)  # one per deterministic evaluation episode
-    eval_seeds: list[int] | None = _field(list)  # their reset seeds (loop.eval_seeds)
-    # per evaluation episode, the sum of each reward term the env reports in its info
-    eval_reward_terms: list[dict[str, float]] | None = _field(list)
-    # the population policy's mean evaluation return on the design (eval_population); null
-    # without it
-    eval_return_population: float | None = _field(float, _NULLABLE)
-    episodes: int | None = _field(int)  # training episodes of the iteration
-    env_steps: int | None = _field(int)  # training env steps of the run so far
-    # seconds by phase: env_steps (all rollouts), rollout_inference, rollout_physics,
-    # individual_updates, population_updates, surrogate_and_search, study_save, evaluation,
-    # checkpointing (a run directory's)
-    timing_s: dict[str, float] | None = _field(dict)
-    wall_time_s: float | None = _field(float)  # the iteration's seconds, all phases
-    policy: str | None = _field(str)  # the policy zip, relative to the run directory
-    policy_class: str | None = _field(str)  # its SB3 class as "module:QualName"
+    iteration: int = _field(int, _REQUIRED, doc="the design iteration, consecutive from 0")
+    morph: dict[str, float] = _field(
+        dict, _REQUIRED, doc="the design: its value per name of the env's `morph_names`"
+    )
+    source: str = _field(
+        str, _REQUIRED, doc="how it was chosen: one of `SOURCES`, or a plug-in search's word"
+    )
+    surrogate: float | None = _field(
+        float, _NULLABLE, doc="the Q-surrogate's score of it (Eq. 10); null before the first data"
+    )
+    eval_return: float = _field(float, _REQUIRED, doc="the mean of `eval_returns`")
+    eval_returns: list[float] | None = _field(
+        list, doc="the return of each deterministic evaluation episode"
+    )
+    eval_seeds: list[int] | None = _field(
+        list, doc="their reset seeds (`c2algos.codesign.loop.eval_seeds`)"
+    )
+    eval_reward_terms: list[dict[str, float]] | None = _field(
+        list, doc="per evaluation episode, the sum of each reward term the env reports in `info`"
+    )
+    eval_return_population: float | None = _field(
+        float, _NULLABLE, doc="the population policy's mean evaluation return (`eval_population`)"
+    )
+    episodes: int | None = _field(int, doc="training episodes of the iteration")
+    env_steps: int | None = _field(int, doc="training env steps of the run so far")
+    timing_s: dict[str, float] | None = _field(
+        dict,
+        doc="seconds by phase: `env_steps` (all rollouts), `rollout_inference`, "
+        "`rollout_physics`, `individual_updates`, `population_updates`, "
+        "`surrogate_and_search`, `study_save`, `evaluation`, `checkpointing`",
+    )
+    wall_time_s: float | None = _field(float, doc="the iteration's seconds, all phases")
+    policy: str | None = _field(str, doc="its individual policy's zip, in the run directory")
+    policy_class: str | None = _field(str, doc="that policy's class, as `module:QualName`")
 
     def best(self) -> dict[str, Any]:
         """What the loop keeps of it as the best design so far (:data:`BEST_KEYS`)."""
@@ -261,10 +282,12 @@ class ProbeDesign(Record):
 
     KIND: ClassVar[str] = "probe design"
 
-    morph: list[float] = _field(list, _REQUIRED)  # the design, in morph_names' order
-    score: float = _field(float, _REQUIRED)  # the run's Q-surrogate of it
-    return_: float = _field(float, _REQUIRED, key="return")  # zero-shot episode return
-    discounted_return: float = _field(float, _REQUIRED)  # that episode's, discounted by gamma
+    morph: list[float] = _field(list, _REQUIRED, doc="the design, in `morph_names`' order")
+    score: float = _field(float, _REQUIRED, doc="the run's Q-surrogate score of it")
+    return_: float = _field(float, _REQUIRED, key="return", doc="its zero-shot episode return")
+    discounted_return: float = _field(
+        float, _REQUIRED, doc="that episode's return, discounted with the run's `gamma`"
+    )
 
 
 @dataclass(kw_only=True)
@@ -273,9 +296,11 @@ class ProbeRecord(Record):
 
     KIND: ClassVar[str] = "probe record"
 
-    iteration: int = _field(int, _REQUIRED)  # the design iteration just finished
-    designs: list[ProbeDesign] = _field(list, _REQUIRED)  # every probe design, in order
-    seconds: float | None = _field(float)  # what the probe took
+    iteration: int = _field(int, _REQUIRED, doc="the design iteration just finished")
+    designs: list[ProbeDesign] = _field(
+        list, _REQUIRED, doc="every probe design, in order (`ProbeDesign`)"
+    )
+    seconds: float | None = _field(float, doc="what the probe took")
 
     @classmethod
     def _nested(cls, name: str, value: Any, where: str) -> Any:
@@ -290,23 +315,31 @@ class SummaryRecord(Record):
 
     KIND: ClassVar[str] = "summary"
 
-    status: str = _field(str, _REQUIRED)  # "complete"
-    env_id: str | None = _field(str)  # RUN_KEYS, as the run's config's
-    method: str | None = _field(str)
-    seed: int | None = _field(int)
-    profile: str | None = _field(str)  # the profile the config came from
-    best: dict[str, Any] | None = _field(dict)  # the best design record's BEST_KEYS
-    best_design_file: str | None = _field(str)  # the best design as the env exports it
-    best_design_export: dict[str, Any] | None = _field(dict)  # what the export says of itself
-    individual_class: str | None = _field(str)  # the individual policy's class name
-    policy_class: str | None = _field(str)  # ... as "module:QualName"
-    best_policy: str | None = _field(str)  # best_individual.zip
-    env_steps: int | None = _field(int)  # training env steps of the run
-    # each table's line count and chained SHA-256, each policy's SHA-256 (RunDirectory.integrity)
-    integrity: dict[str, Any] | None = _field(dict)
-    precision: str | None = _field(str)  # the config's precision
-    precision_effective: str | None = _field(str)  # the one the networks ran in, where not it
+    status: str = _field(str, _REQUIRED, doc="`complete`")
+    env_id: str | None = _field(str, doc="the run's env id (`RUN_KEYS`: as its config's)")
+    method: str | None = _field(str, doc="its method")
+    seed: int | None = _field(int, doc="its seed")
+    profile: str | None = _field(str, doc="the profile its config came from")
+    best: dict[str, Any] | None = _field(dict, doc="the best design record's `BEST_KEYS`")
+    best_design_file: str | None = _field(str, doc="the best design as the env exports it")
+    best_design_export: dict[str, Any] | None = _field(
+        dict, doc="what the env's export says of itself"
+    )
+    individual_class: str | None = _field(str, doc="the individual policy's class name")
+    policy_class: str | None = _field(str, doc="that class, as `module:QualName`")
+    best_policy: str | None = _field(str, doc="the best design's policy (`best_individual.zip`)")
+    env_steps: int | None = _field(int, doc="training env steps of the run")
+    integrity: dict[str, Any] | None = _field(
+        dict,
+        doc="each table's line count and chained SHA-256, each policy's SHA-256 "
+        "(`RunDirectory.integrity`)",
+    )
+    precision: str | None = _field(str, doc="the config's `precision`")
+    precision_effective: str | None = _field(
+        str, doc="the precision the networks ran in, where it is not `precision`"
+    )
 
     @property
     def complete(self) -> bool:
+        """Whether the run finished (``status`` is ``complete``)."""
         return self.status == "complete"

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from c2algos.codesign.records import TIMING_KEYS
 from c2bench.leaderboard.experiment import RunSpec, plan_runs
 from c2bench.plugins import load_plugins
 from c2bench.rundir import RunDataError, RunDirectory
@@ -233,13 +234,16 @@ def prefix_savings(out: Path | str) -> dict[str, Any]:
         total += sum(float(r["wall_time_s"]) for r in designs)
         config = RunSettings.from_saved(directory.read_config()).config.to_dict()
         found.append((spec, config))
-    timing = ("timing_s", "wall_time_s", "seconds")  # benchmarks/record_parity.py's TIMING_KEYS
 
     def phase_records(spec: RunSpec, n: int) -> tuple:
         directory = RunDirectory(spec.run_dir)
-        rows = [{k: v for k, v in r.items() if k not in timing} for r in directory.read_designs()]
+        rows = [
+            {k: v for k, v in r.items() if k not in TIMING_KEYS} for r in directory.read_designs()
+        ]
         probe = directory.probe.read_text().splitlines()[:n] if directory.probe.exists() else []
-        probe_rows = [{k: v for k, v in _json.loads(p).items() if k not in timing} for p in probe]
+        probe_rows = [
+            {k: v for k, v in _json.loads(p).items() if k not in TIMING_KEYS} for p in probe
+        ]
         episodes = [r for r in directory.read_episodes() if int(r["iteration"]) < n]
         return rows[:n], probe_rows, episodes
 

@@ -9,6 +9,8 @@ At ``builder-inited`` it writes (none of it committed; see ``.gitignore``):
 * ``_generated/envs_table.md``: the table of registered envs (``environments.md`` includes it);
 * ``_generated/config.md``: every :class:`~c2algos.codesign.RunConfig` field with its default and range;
 * ``_generated/methods.md``: the method registry :data:`~c2algos.codesign.METHODS`;
+* ``_generated/records.md``: every field of the records a run writes
+  (:mod:`c2algos.codesign.records`), one table per record;
 * ``results/``: a copy of ``benchmarks/results``' README, leaderboards and plots.
 
 An env or config page is rewritten only when its text changes, so incremental builds stay
@@ -257,6 +259,38 @@ def config_table() -> str:
     return "\n".join(lines) + "\n"
 
 
+def records_table() -> str:
+    """One table per record of :mod:`c2algos.codesign.records`: each row key in its order, its
+    type, whether every row has it, and its doc."""
+    from c2algos.codesign import records
+
+    presence = {
+        "required": "every row",
+        "nullable": "every row (null: no value)",
+        "optional": "where it has a value (older rows may lack it)",
+    }
+    out = []
+    for kind in (
+        records.EpisodeRecord,
+        records.DesignRecord,
+        records.ProbeRecord,
+        records.ProbeDesign,
+        records.SummaryRecord,
+    ):
+        doc = inspect.getdoc(kind).splitlines()[0]
+        out += [f"**`{kind.__name__}`** ({doc})", "", "| Key | Type | In | Meaning |"]
+        out.append("|---|---|---|---|")
+        for f in dataclasses.fields(kind):
+            m = f.metadata
+            meaning = m["doc"].replace("|", "\\|")
+            key = m["key"] or f.name
+            out.append(
+                f"| `{key}` | {m['kind'].__name__} | {presence[m['presence']]} | {meaning} |"
+            )
+        out.append("")
+    return "\n".join(out)
+
+
 def methods_table() -> str:
     from c2algos.codesign import METHODS
 
@@ -384,6 +418,7 @@ def generate(app: Any = None) -> None:
     write_if_changed(GENERATED / "envs_table.md", envs_index(c2envs.ENV_IDS))
     write_if_changed(GENERATED / "config.md", config_table())
     write_if_changed(GENERATED / "methods.md", methods_table())
+    write_if_changed(GENERATED / "records.md", records_table())
     write_if_changed(GENERATED / "rundir.md", rundir_table(app))
     copy_results()
 
