@@ -474,6 +474,7 @@ FAKE_C2 = textwrap.dedent(
     """
     import argparse, json, os, signal, sys, time
     from pathlib import Path
+    from c2algos.codesign.records import DesignRecord, SummaryRecord
     from c2bench.rundir import RunDirectory, RunLockedError
 
     parser = argparse.ArgumentParser()
@@ -510,8 +511,8 @@ FAKE_C2 = textwrap.dedent(
                 if stopped:
                     (out / "stopped").write_text(signal.Signals(stopped[0]).name)
                     sys.exit(130)
-                d.append_design(DesignRecord.from_row({"iteration": i, "morph": {"a": 1.0}, "source": "initial",
-                                 "eval_return": 1.0 + args.seed, "env_steps": 10 * (i + 1)}))
+                d.append_design(DesignRecord.from_row({"iteration": i, "morph": {"a": 1.0},
+                    "source": "initial", "eval_return": 1.0 + args.seed, "env_steps": 10 * (i + 1)}))
             d.write_summary(SummaryRecord.from_row({"status": "complete"}))
     except RunLockedError as err:
         print(err, file=sys.stderr)

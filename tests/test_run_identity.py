@@ -12,6 +12,7 @@ import json
 import shutil
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -231,10 +232,10 @@ def test_every_reader_refuses_a_path_that_leaves_the_run(tmp_path):
     with pytest.raises(RunDataError, match="iteration-000.zip leads outside"):
         rundir.policy_path(0)
     inside = tmp_path / "run" / "real.json"
-    inside.write_text("{}")
+    inside.write_text('{"status": "complete"}')
     rundir.summary.unlink()
     rundir.summary.symlink_to(inside)  # a link that stays inside is fine
-    assert rundir.read_summary() == {}
+    assert rundir.read_summary().complete
 
 
 def test_the_report_lists_a_symlinked_run_folder_under_problems(finished, tmp_path, capsys):
@@ -303,10 +304,7 @@ def test_a_resumed_run_is_byte_identical_but_for_timings(finished, tmp_path, mon
     assert b"\r" not in ours.episodes.read_bytes()
 
     def untimed(rundir):
-        records = rundir.read_designs()
-        for record in records:
-            record.pop("wall_time_s"), record.pop("timing_s")
-        return records
+        return [replace(r, wall_time_s=None, timing_s=None) for r in rundir.read_designs()]
 
     assert untimed(ours) == untimed(reference)
 

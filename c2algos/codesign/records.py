@@ -219,7 +219,7 @@ class EpisodeRecord(Record):
     beta: float | None = _field(
         float, _NULLABLE, doc="the adaptive BC weight after the episode (empty: no such weight)"
     )
-    collector: str = _field(
+    collector: str | None = _field(
         str,
         doc="the policy that collected it: `individual`, or `population` (`pop_warmup_episodes`); "
         "tables from before the column read as `individual`",
