@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from test_report import HC, write_run
 
+from c2algos.codesign.records import ProbeRecord
 from c2bench.leaderboard.aggregate import build_report
 from c2bench.leaderboard.experiment import run_dir_for
 from c2bench.leaderboard.model import Cell, Report
@@ -66,11 +67,13 @@ def root(tmp_path: Path) -> Path:
             for i in range(len(returns)):
                 scores, realised = rng.normal(size=(2, 5))
                 designs = [
-                    {"morph": {"a": 1.0 + k}, "score": float(s), "return": float(r),
+                    {"morph": [1.0 + k], "score": float(s), "return": float(r),
                      "discounted_return": float(r / 2)}
                     for k, (s, r) in enumerate(zip(scores, realised, strict=True))
                 ]  # fmt: skip
-                run.append_probe({"iteration": i, "designs": designs, "seconds": 1.0})
+                run.append_probe(
+                    ProbeRecord.from_row({"iteration": i, "designs": designs, "seconds": 1.0})
+                )
     write_run(run_dir_for(tmp_path, "", HC, "random", 2), HC, "random", 2, [5.0], complete=False)
     return tmp_path
 
