@@ -12,6 +12,7 @@ import dataclasses
 import functools
 import json
 import math
+import shutil
 import statistics
 from pathlib import Path
 
@@ -469,6 +470,29 @@ def test_duplicate_runs_are_flagged_and_never_pooled(tmp_path: Path) -> None:
     report = build_report(tmp_path)
     assert [p.kind for p in report.problems] == ["duplicate", "duplicate"]
     assert report.runs == [] and all(not t.methods for t in report.tables)
+
+
+def test_one_seed_on_two_grounds_is_two_tasks_not_a_duplicate(tmp_path: Path) -> None:
+    """Runs of one env, method and seed with other env arguments (``c2 run --env-kwargs``
+    into folders of one root) are runs of other tasks: both kept, in tables of their own."""
+    rough = {"env_kwargs": {"terrain": "rough"}}
+    write_run(tmp_path / "flat" / "c2-seed0", HC, "c2", 0, [1.0, 2.0])
+    write_run(tmp_path / "rough" / "c2-seed0", HC, "c2", 0, [5.0, 6.0], config=rough)
+    write_run(tmp_path / "rough" / "c2-seed0-copy", HC, "c2", 0, [7.0, 8.0], config=rough)
+    report = build_report(tmp_path)
+    assert [(p.kind, p.path.parent.name) for p in report.problems] == [
+        ("duplicate", "rough"),
+        ("duplicate", "rough"),
+    ]  # the copy of the rough run, not the flat one
+    means = {t.title: t.methods["c2"].all.mean for t in report.tables if t.methods}
+    assert means == {HC: 1.5}
+    shutil.rmtree(tmp_path / "rough" / "c2-seed0-copy")
+    report = build_report(tmp_path)
+    means = {t.title: t.methods["c2"].all.mean for t in report.tables if t.methods}
+    assert report.problems == [] and means == {
+        f"{HC} (default env)": 1.5,
+        f"{HC} (terrain=rough)": 5.5,
+    }
 
 
 def test_mixed_profiles_get_their_own_tables(tmp_path: Path) -> None:

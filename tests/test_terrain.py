@@ -312,9 +312,7 @@ def _flags(values: dict) -> list[str]:
 
 @pytest.fixture(scope="module")
 def two_grounds(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Two tiny c2 runs of C2HalfCheetah-v0, seed 0 on flat and seed 1 on rough ground (the
-    leaderboard refuses two run directories of one group, env, method and seed as duplicates,
-    whatever their env arguments: a sweep gives each ground a group of its own)."""
+    """Two tiny c2 runs of C2HalfCheetah-v0, seed 0 on flat and seed 1 on rough ground."""
     root = tmp_path_factory.mktemp("grounds") / "sweep"
     for name, seed, ground in (("flat", 0, []), ("rough", 1, ["--env-kwargs", "terrain=rough"])):
         argv = ["run", "--env", CHEETAH, "--profile", "smoke", "--seed", str(seed)]

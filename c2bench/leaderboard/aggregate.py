@@ -199,8 +199,8 @@ def _variants(budget_keys: Sequence[str]) -> dict[str, str]:
 
 
 def task_key(run: RunRecord) -> str:
-    """The env arguments of ``run``'s task, as one comparable string (JSON, sorted keys)."""
-    return json.dumps(run.config.get("env_kwargs") or {}, sort_keys=True)
+    """The env arguments of ``run``'s task, as one comparable string (:meth:`RunRecord.task_key`)."""
+    return run.task_key()
 
 
 def task_label(key: str) -> str:

@@ -18,9 +18,10 @@ outside         the run folder is a symbolic link, or a file or folder in it lea
 malformed       a line of ``designs.jsonl`` / a row of ``episodes.csv`` / ``summary.json``
                 that does not parse or lacks a key (named by file and line): left out
 non-finite      a NaN or infinite return or env-step count (named by file and line): left out
-duplicate       two run directories with the same group, env, method and seed: the one at the
-                sweep's own path is kept where there is one, the others are left out
-mixed-budget    runs of one group and env with different profiles or budgets
+duplicate       two run directories with the same group, task (env and env arguments), method
+                and seed: the one at the sweep's own path is kept where there is one, the
+                others are left out
+mixed-budget    runs of one group and task with different profiles or budgets
                 (:data:`BUDGET_KEYS`): each budget gets its own table, never one pooled table
 ==============  ==============================================================================
 
@@ -129,6 +130,11 @@ class RunRecord:
     def returns(self) -> np.ndarray:
         """``eval_return`` per design iteration, in order."""
         return np.array([float(d.eval_return) for d in self.designs])
+
+    def task_key(self) -> str:
+        """The env arguments of the run's task (its ground, mass model, ...), as one comparable
+        string (JSON, sorted keys): runs of one env with other arguments are other tasks."""
+        return json.dumps(self.config.get("env_kwargs") or {}, sort_keys=True)
 
     def budget_key(self) -> str:
         """The run's :data:`BUDGET_KEYS` values, as one comparable string."""
@@ -351,9 +357,9 @@ def _drop_duplicates(
 ) -> tuple[list[RunRecord], list[Problem]]:
     by_key: dict[tuple, list[RunRecord]] = defaultdict(list)
     for run in runs:
-        by_key[(run.group, run.env_id, run.method, run.seed)].append(run)
+        by_key[(run.group, run.env_id, run.task_key(), run.method, run.seed)].append(run)
     kept, problems = [], []
-    for (group, env_id, method, seed), same in by_key.items():
+    for (group, env_id, _task, method, seed), same in by_key.items():
         if len(same) == 1:
             kept += same
             continue
@@ -385,13 +391,13 @@ def differing_keys(budget_keys: list[str]) -> list[str]:
 
 
 def _budget_problems(runs: list[RunRecord]) -> list[Problem]:
-    by_table: dict[tuple[str, str], dict[str, list[RunRecord]]] = defaultdict(
+    by_table: dict[tuple[str, str, str], dict[str, list[RunRecord]]] = defaultdict(
         lambda: defaultdict(list)
     )
     for run in runs:
-        by_table[(run.group, run.env_id)][run.budget_key()].append(run)
+        by_table[(run.group, run.env_id, run.task_key())][run.budget_key()].append(run)
     problems = []
-    for (group, env_id), budgets in by_table.items():
+    for (group, env_id, _task), budgets in by_table.items():
         if len(budgets) < 2:
             continue
         differ = sorted(differing_keys(list(budgets)))
