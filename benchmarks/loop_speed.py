@@ -613,7 +613,11 @@ def sampling_table(args: argparse.Namespace) -> list[dict]:
         for _ in range(batches):
             for buffer, n in ((d_pop, 256), (d_ind, 230), (d_pop, 26)):
                 inds = np.random.randint(0, buffer.size(), size=n)
-                parts = buffer._get_samples(inds) if lean else numpy_samples(buffer, inds)
+                parts = (
+                    buffer.gather(th.as_tensor(inds, device=buffer.device))
+                    if lean
+                    else numpy_samples(buffer, inds)
+                )
             del parts
         return (time.perf_counter() - start) / batches * 1e6
 
