@@ -108,3 +108,30 @@ def test_retrain_records_the_chosen_design_and_references_and_resumes(tiny: Path
 def test_a_bad_retrain_directory_is_one_line(tmp_path, capsys):
     assert c2_main(["bench", "retrain", str(tmp_path / "nowhere")]) == 2
     assert "is not a directory" in capsys.readouterr().err
+
+
+def test_workers_train_the_same_entries_as_one(tiny: Path, tmp_path, capsys):
+    """Designs trained in two processes at once: every entry as one process makes it, timings
+    aside (a file's entries in the order they finished); a resume then has nothing to do."""
+    roots = {}
+    for workers in (1, 2):
+        root = roots[workers] = tmp_path / f"workers{workers}"
+        shutil.copytree(tiny.parents[3], root)
+        n = retrain_results(root, n_random=2, overrides=TINY, log=lambda s: None, workers=workers)
+        assert n == 4  # the run's chosen design, the default and two random designs
+
+    def entries(root: Path) -> list[str]:
+        found = []
+        for path in sorted(root.rglob("retrain*.json")):
+            for entry in json.loads(path.read_text())["entries"]:
+                entry.pop("wall_time_s")
+                found.append(f"{path.relative_to(root)} {json.dumps(entry, sort_keys=True)}")
+        return sorted(found)
+
+    assert entries(roots[2]) == entries(roots[1]) and len(entries(roots[1])) == 4
+    assert retrain_results(roots[2], n_random=2, overrides=TINY, log=print, workers=2) == 0
+    assert capsys.readouterr().out == ""  # nothing to train: no pool, no log
+    with pytest.raises(ValueError, match="workers = 0 must be >= 1"):
+        retrain_results(roots[2], workers=0)
+    assert c2_main(["bench", "retrain", str(roots[2]), "--workers", "0"]) == 2
+    assert "--workers 0 must be >= 1" in capsys.readouterr().err

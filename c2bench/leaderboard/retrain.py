@@ -43,6 +43,12 @@ Each entry holds the design, the training seed, the schedule, the evaluation ret
 and the wall time; a file is rewritten atomically after every entry, and an entry whose design,
 seed and schedule are already there is skipped, so an interrupted retrain continues where it
 stopped. A file made with another schedule is an error, not mixed in.
+
+**Workers** (``--workers N``): the designs train in ``N`` processes at once (each with the
+thread count of one, as the runs of ``c2 bench run --workers N``); every entry is the same as
+with one worker, timings aside (each design's training is seeded by itself alone), and an
+entry is written as soon as its design is done, so a file's entries are in the order they
+finished: the report and the resume read them by design, seed and schedule, never by place.
 """
 
 from __future__ import annotations
@@ -50,7 +56,8 @@ from __future__ import annotations
 import json
 import re
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -256,19 +263,20 @@ def retrain_results(
     env_kwargs: dict[str, Any] | None = None,
     log: Callable[[str], None] = print,
     threads: int | None = 1,
+    workers: int = 1,
+    imports: Sequence[str] = (),
 ) -> int:
     """Retrain every complete run's chosen design under ``root`` and each robot's references.
 
     ``env_kwargs``: train and evaluate on another ground, these env arguments over each run's
     own, into the files of :func:`retrain_file` and :func:`reference_file` for that ground.
-    ``threads``: torch's thread count for the training (1, as each run of ``c2 bench run``;
-    ``None``: leave it). Returns the number of designs trained now (the ones already done are
-    skipped).
+    ``threads``: torch's thread count for each training (1, as each run of ``c2 bench run``;
+    ``None``: leave it). ``workers``: designs trained at once, each in a process of its own
+    (``imports``: the ``--import`` modules those processes load, for plug-in envs). Returns the
+    number of designs trained now (the ones already done are skipped).
     """
-    if threads is not None:
-        import torch
-
-        torch.set_num_threads(threads)
+    if workers < 1:
+        raise ValueError(f"workers = {workers} must be >= 1")
     ground = dict(env_kwargs or {})
     root = Path(root)
     experiment, _ = read_experiment(root)
@@ -276,7 +284,14 @@ def retrain_results(
     # Seed-major order (every method's seed 0, then seed 1, ...) with the references first: an
     # interrupted sweep already compares every method with the stock and random bodies.
     runs = sorted((r for r in runs if r.complete), key=lambda r: (r.seed, r.label))
-    trained = 0
+    files: dict[Path, list[dict[str, Any]]] = {}
+    plan: list[_Task] = []
+
+    def add(path: Path, entry: dict[str, Any], config: RunConfig, label: str) -> None:
+        entries = files.setdefault(path, _read(path))
+        if not _done(entries, path, entry):
+            plan.append(_Task(path, entry, config, label))
+
     references: dict[tuple, RunRecord] = {}
     for run in runs:
         env_kwargs = {**(run.config.get("env_kwargs") or {}), **ground}
@@ -285,8 +300,6 @@ def retrain_results(
         )
     for (env_id, profile, kwargs_json), _run in references.items():
         env_kwargs = json.loads(kwargs_json)
-        path = reference_file(root, env_id, ground)
-        entries = _read(path)
         low, high, default = _env_box(env_id, env_kwargs)
         for name, morph in reference_designs(low, high, default, n_random):
             for seed in train_seeds:
@@ -298,14 +311,12 @@ def retrain_results(
                     "schedule": schedule_of(config),
                 }
                 label = f"{env_id} ({profile}, {env_kwargs or 'default env'}): {name}, seed {seed}"
-                trained += _retrain_once(path, entries, entry, config, f"retrain {label}", log)
+                add(reference_file(root, env_id, ground), entry, config, label)
     for run in runs:
         env_kwargs = {**(run.config.get("env_kwargs") or {}), **ground}
         chosen = chosen_design(run)
         if chosen is None:
             continue
-        path = retrain_file(run.run_dir, ground)
-        entries = _read(path)
         morph = list(chosen["morph"].values())
         for seed in train_seeds:
             config = retrain_config(run.env_id, run.profile, morph, seed, env_kwargs, overrides)
@@ -318,26 +329,77 @@ def retrain_results(
                 "schedule": schedule_of(config),
             }
             label = f"{run.label}: chosen design (iteration {chosen['iteration']}), seed {seed}"
-            trained += _retrain_once(path, entries, entry, config, f"retrain {label}", log)
-    return trained
+            add(retrain_file(run.run_dir, ground), entry, config, label)
+    for task, result in _trained(plan, workers, threads, tuple(imports), log):
+        entries = files[task.path]
+        entries.append({**task.entry, **result})
+        _write(task.path, entries)
+    return len(plan)
 
 
-def _retrain_once(
-    path: Path,
-    entries: list[dict[str, Any]],
-    entry: dict[str, Any],
-    config: RunConfig,
-    label: str,
+@dataclass(frozen=True)
+class _Task:
+    """One design to retrain: its file, the entry's identity, its config and its log label."""
+
+    path: Path
+    entry: dict[str, Any]
+    config: RunConfig
+    label: str
+
+
+def _trained(
+    plan: Sequence[_Task],
+    workers: int,
+    threads: int | None,
+    imports: tuple[str, ...],
     log: Callable[[str], None],
-) -> int:
-    """Train ``entry``'s design unless ``path`` already holds it; append it to ``entries`` and
-    rewrite the file. Returns 1 if it was trained now, else 0."""
-    if _done(entries, path, entry):
-        return 0
-    log(label)
-    entries.append({**entry, **retrain_design(config)})
-    _write(path, entries)
-    return 1
+) -> Iterator[tuple[_Task, dict[str, Any]]]:
+    """``(task, its result)`` for every task of ``plan``: in order, in this process, with one
+    worker; as they finish, in ``workers`` processes, with more (the queued ones cancelled if
+    one fails or the caller stops)."""
+    if workers == 1 or len(plan) < 2:
+        _set_threads(threads)
+        for task in plan:
+            log(f"retrain {task.label}")
+            yield task, retrain_design(task.config)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    n = min(workers, len(plan))
+    pool = ProcessPoolExecutor(
+        n,
+        mp_context=multiprocessing.get_context("spawn"),  # no fork of a process holding torch
+        initializer=_start_worker,
+        initargs=(threads, imports),
+    )
+    try:
+        futures = {pool.submit(retrain_design, task.config): task for task in plan}
+        log(f"retrain: {len(plan)} design(s), {n} at a time")
+        for future in as_completed(futures):
+            task = futures[future]
+            result = future.result()
+            log(f"retrained {task.label}: eval return {result['eval_return']:.1f}")
+            yield task, result
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _set_threads(threads: int | None) -> None:
+    if threads is not None:
+        import torch
+
+        torch.set_num_threads(threads)
+
+
+def _start_worker(threads: int | None, imports: tuple[str, ...]) -> None:
+    """A retrain worker process: the envs registered (ours, the installed plug-ins' and the
+    ``--import`` modules'), torch at the retrain's thread count."""
+    import c2envs  # noqa: F401  (registers the ids)
+    from c2bench.plugins import load_plugins
+
+    load_plugins(imports)
+    _set_threads(threads)
 
 
 def read_retrains(
@@ -421,6 +483,14 @@ def add_retrain_parser(sub: Any) -> None:
         "terrain=flat), repeatable; results go to RUN/retrain_on_KEY-VALUE.json and "
         "DIR/retrain_references_ENV_on_KEY-VALUE.json, not into the files the report reads",
     )
+    retrain.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="designs trained at once, one process and one torch thread each (default 1; "
+        "entries as with one, timings aside)",
+    )
     retrain.set_defaults(func=_cmd_retrain)
 
 
@@ -436,6 +506,9 @@ def _cmd_retrain(args: Any) -> int:
     if args.random_designs < 0:
         print("c2 bench retrain: error: --random-designs must be >= 0", file=sys.stderr)
         return EXIT_INPUT
+    if args.workers < 1:
+        print(f"c2 bench retrain: error: --workers {args.workers} must be >= 1", file=sys.stderr)
+        return EXIT_INPUT
     try:
         overrides = dict(parse_assignment(item) for item in args.override)
         ground = dict(parse_assignment(item, "--env-kwargs") for item in args.env_kwargs)
@@ -445,6 +518,8 @@ def _cmd_retrain(args: Any) -> int:
             n_random=args.random_designs,
             overrides=overrides,
             env_kwargs=ground,
+            workers=args.workers,
+            imports=getattr(args, "imports", None) or (),
         )
     except (OSError, ValueError) as err:
         print(f"c2 bench retrain: error: {err}", file=sys.stderr)
