@@ -9,7 +9,7 @@ Mann-Whitney test give p < 0.05; otherwise it is "same order, not significant" o
 with its p-values, and where so few seeds ran that the exact test cannot go below 0.05 the
 verdict says that instead of reading anything into the p-values.
 The views live in :mod:`~c2bench.leaderboard.views` (words, markdown, results_json,
-results_csv); this module re-exports each of their names from where it was before.
+results_csv); this module re-exports each of their public names from where it was before.
 """
 
 from __future__ import annotations
@@ -29,30 +29,7 @@ from c2bench.leaderboard.model import (
     cell,
     relative,
 )
-from c2bench.leaderboard.views.markdown import (
-    _ablation_section,
-    _beta_table,
-    _budget_table,
-    _comparison_table,
-    _drop_empty,
-    _exact,
-    _fmt,
-    _interval,
-    _iteration_table,
-    _links,
-    _method_label,
-    _normalised_section,
-    _number,
-    _paper_section,
-    _probe_section,
-    _retrain_section,
-    _span,
-    _split_table,
-    _table,
-    _table_section,
-    _terms_section,
-    render_markdown,
-)
+from c2bench.leaderboard.views.markdown import render_markdown
 from c2bench.leaderboard.views.results_csv import (
     CSV_FIELDS,
     csv_rows,
@@ -69,9 +46,6 @@ from c2bench.leaderboard.views.words import (
     RETRAIN_NOTE,
     STATISTICS_NOTE,
     TERMS_NOTE,
-    _claims_verdict,
-    _ordering_check_sentence,
-    _p_text,
     ablation_quantity,
     ablation_sentence,
     describe_budget,
@@ -118,30 +92,3 @@ __all__ = [
     "cell",
     "relative",
 ]
-# The private helpers stay importable from here as before (their homes: the views' modules).
-_PRIVATE = (
-    _ablation_section,
-    _beta_table,
-    _budget_table,
-    _claims_verdict,
-    _comparison_table,
-    _drop_empty,
-    _exact,
-    _fmt,
-    _interval,
-    _iteration_table,
-    _links,
-    _method_label,
-    _normalised_section,
-    _number,
-    _ordering_check_sentence,
-    _p_text,
-    _paper_section,
-    _probe_section,
-    _retrain_section,
-    _span,
-    _split_table,
-    _table,
-    _table_section,
-    _terms_section,
-)
